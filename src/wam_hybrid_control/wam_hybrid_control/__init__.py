@@ -1,0 +1,1 @@
+"""Joint-space hybrid motion/force controller at 1 kHz (thesis ch. 4)."""
