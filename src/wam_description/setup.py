@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=(
+        "The 4-DOF Barrett WAM model (URDF from the reference numbers) and its Pinocchio kinematics/dynamics API, shared by every package."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=(
+        "ServoToGo/resolver motor I/O driver with simulated backend, Kalman joint velocity estimator, JR3 force node with gravity compensation and RLS payload calibration (thesis §4.5.1, appendix C)."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

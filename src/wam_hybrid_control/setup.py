@@ -17,7 +17,7 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=("Joint-space hybrid motion/force controller at 1 kHz (thesis ch. 4)."),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=(
+        "C2 orientation interpolation on SO(3) and S2 by rolling and wrapping (thesis ch. 3)."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

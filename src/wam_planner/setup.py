@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=(
+        "Optimal joint trajectories with the end-effector held on a surface: Newton's method on the discretized constrained variational problem, then constraint-preserving interpolation (thesis ch. 2)."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -17,7 +17,9 @@ setup(
     zip_safe=True,
     maintainer="WAM suite maintainers",
     maintainer_email="wam-suite@example.org",
-    description=open("package.xml").read().split("<description>")[1].split("</description>")[0],
+    description=(
+        "1 kHz physics simulator of the 4-DOF WAM in contact, with motor-level I/O: the default robot of the suite."
+    ),
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

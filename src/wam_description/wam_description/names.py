@@ -1,0 +1,45 @@
+"""The suite's ROS graph and frame names: the one place they are defined.
+
+Every node, test, example and script imports its topic, service, action and frame names
+from here, so that renaming one is a one-line change.
+"""
+
+from typing import Final
+
+# --- Frames (URDF link/frame names, REP 103: x forward, z up, SI units) -----------------
+BASE_FRAME: Final = "wam_base"
+LINK_FRAMES: Final = ("wam_link1", "wam_link2", "wam_link3", "wam_link4")
+TOOL_PLATE_FRAME: Final = "wam_tool_plate"
+SENSOR_FRAME: Final = "jr3_sensor"
+TIP_FRAME: Final = "wam_tip"
+DUMBBELL_SPHERE_FRAMES: Final = ("wam_dumbbell_sphere1", "wam_dumbbell_sphere2")
+JOINT_NAMES: Final = ("wam_j1", "wam_j2", "wam_j3", "wam_j4")
+
+# --- Services ------------------------------------------------------------------------
+INTERPOLATE_ORIENTATION_SERVICE: Final = "/wam/interpolate_orientation"
+PLAN_TRAJECTORY_SERVICE: Final = "/wam/plan_trajectory"
+CALIBRATE_FORCE_SENSOR_SERVICE: Final = "/wam/ft/calibrate"
+SIM_RESET_SERVICE: Final = "/wam_sim/reset"
+SIM_SET_ENVIRONMENT_SERVICE: Final = "/wam_sim/set_environment"
+SIM_SET_DISTURBANCES_SERVICE: Final = "/wam_sim/set_disturbances"
+
+# --- Actions -------------------------------------------------------------------------
+EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "/wam/execute_hybrid_trajectory"
+
+# --- Topics: motor-level I/O (ServoToGo card, simulated or real) ------------------------
+ENCODER_COUNTS_TOPIC: Final = "/wam/motors/encoder_counts"
+MOTOR_CURRENT_COMMAND_TOPIC: Final = "/wam/motors/current_command"
+# --- Topics: joint level ---------------------------------------------------------------
+JOINT_STATES_TOPIC: Final = "/wam/joint_states"
+JOINT_TORQUE_COMMAND_TOPIC: Final = "/wam/joint_torque_command"
+# --- Topics: force sensor ----------------------------------------------------------------
+FT_RAW_TOPIC: Final = "/wam/ft/raw"
+FT_COMPENSATED_TOPIC: Final = "/wam/ft/compensated"
+# --- Topics: simulator ground truth (evaluation only, never used by controllers) ---------
+SIM_GROUND_TRUTH_NAMESPACE: Final = "/wam_sim/ground_truth"
+SIM_GROUND_TRUTH_JOINT_STATES_TOPIC: Final = SIM_GROUND_TRUTH_NAMESPACE + "/joint_states"
+SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC: Final = (
+    SIM_GROUND_TRUTH_NAMESPACE + "/joint_accelerations"
+)
+SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_wrench"
+CLOCK_TOPIC: Final = "/clock"
