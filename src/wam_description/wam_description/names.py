@@ -11,6 +11,7 @@ BASE_FRAME: Final = "wam_base"
 LINK_FRAMES: Final = ("wam_link1", "wam_link2", "wam_link3", "wam_link4")
 TOOL_PLATE_FRAME: Final = "wam_tool_plate"
 SENSOR_FRAME: Final = "jr3_sensor"
+PROBE_FRAME: Final = "wam_probe"  # the payload beyond the JR3 sensing reference
 TIP_FRAME: Final = "wam_tip"
 DUMBBELL_SPHERE_FRAMES: Final = ("wam_dumbbell_sphere1", "wam_dumbbell_sphere2")
 JOINT_NAMES: Final = ("wam_j1", "wam_j2", "wam_j3", "wam_j4")

@@ -1,0 +1,62 @@
+"""Small pieces every node of the suite shares: start-up/shutdown and diagnostics.
+
+This is the only module of wam_description that imports rclpy; the model and the
+mathematics stay ROS-free.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+
+from wam_description.rejections import RejectionCounter
+
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+
+def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
+    """``main()`` body of a node executable: init, spin until Ctrl-C/SIGINT, clean shutdown.
+
+    Destroying the node and shutting rclpy down on SIGINT (instead of dying) releases the
+    Fast DDS shared-memory segments, which a killed process would leak.
+    """
+    rclpy.init()
+    node = None
+    try:
+        node = make_node()
+        executor = executor_factory()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+def publish_rejections_periodically(
+    node: Node, counter: RejectionCounter, period: float = 1.0
+) -> None:
+    """Report ``counter`` on /diagnostics every ``period`` s (level WARN once any input failed)."""
+    publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+    name = node.get_fully_qualified_name()
+
+    def publish() -> None:
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if counter.total else DiagnosticStatus.OK,
+            name=f"{name}: input validation",
+            message=f"{counter.total} inputs rejected",
+            hardware_id="wam",
+            values=[KeyValue(key=k, value=v) for k, v in counter.diagnostic_values()],
+        )
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = node.get_clock().now().to_msg()
+        publisher.publish(msg)
+
+    node.create_timer(period, publish)
