@@ -13,6 +13,7 @@
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
+  <exec_depend>wam_description</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
