@@ -83,7 +83,9 @@ class RollingInterpolator:
         try:
             self.rolling = RollingMap(R[0], R[-1], tau[-1])
         except so3.OutsideDomainError as err:
-            raise so3.OutsideDomainError(f"rotations: last keyframe relative to first: {err}")
+            raise so3.OutsideDomainError(
+                f"rotations: last keyframe relative to first: {err}"
+            ) from None
         self.unwrapped_keyframes = np.stack(
             [self._unwrap(k, tk, Rk) for k, (tk, Rk) in enumerate(zip(tau, R, strict=True))]
         )
@@ -94,7 +96,7 @@ class RollingInterpolator:
         self.eta_final = self.rolling.act(tau[-1], xin + R[-1])
         self.spline = CubicSpline(
             self.times,
-            self._coordinates(self.unwrapped_keyframes),
+            self._coordinates(self.unwrapped_keyframes - self.R0),
             bc_type=(
                 (1, self._coordinates(self.eta_initial - self.unwrapped_keyframes[0])),
                 (1, self._coordinates(self.eta_final - self.unwrapped_keyframes[-1])),

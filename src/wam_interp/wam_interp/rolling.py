@@ -35,13 +35,13 @@ class RollingMap:
         #: R₀ᵀ ω: the same rotation rate seen from R₀, so that V(τ) = e^{τ hat(omega_body)/2}.
         self.omega_body = self.R0.T @ self.omega
 
-    def U(self, tau: ArrayLike) -> NDArray:
+    def U(self, tau: ArrayLike) -> NDArray:  # noqa: N802 (thesis notation)
         return so3.exp(-0.5 * np.multiply.outer(tau, self.omega))
 
-    def V(self, tau: ArrayLike) -> NDArray:
+    def V(self, tau: ArrayLike) -> NDArray:  # noqa: N802
         return so3.exp(0.5 * np.multiply.outer(tau, self.omega_body))
 
-    def X(self, tau: ArrayLike) -> NDArray:
+    def X(self, tau: ArrayLike) -> NDArray:  # noqa: N802
         return np.multiply.outer(tau, so3.hat(self.omega) @ self.R0)
 
     def rolling_curve(self, tau: ArrayLike) -> NDArray:
