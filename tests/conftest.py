@@ -9,14 +9,14 @@ discovery stays on loopback and every test session gets its own ``ROS_DOMAIN_ID`
 from __future__ import annotations
 
 import os
-import signal
-import subprocess
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
+
+from wam_description.node_process import NodeProcess
 
 WORKSPACE = Path(__file__).resolve().parents[1]
 INSTALL = WORKSPACE / "install"
@@ -25,59 +25,13 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 1))
 
 
-def installed_executable(package: str, executable: str) -> Path:
-    """The file ``ros2 run <package> <executable>`` would execute."""
-    path = INSTALL / package / "lib" / package / executable
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} not found: run scripts/bootstrap first")
-    return path
-
-
-class NodeProcess:
-    """A node running in its own process, stopped by PID with SIGINT then SIGKILL."""
-
-    def __init__(self, package: str, executable: str, args: list[str], log_dir: Path) -> None:
-        self.name = f"{package}/{executable}"
-        self.log_path = log_dir / f"{package}.{executable}.{time.monotonic_ns()}.log"
-        self._log = self.log_path.open("wb")
-        self.process = subprocess.Popen(
-            [str(installed_executable(package, executable)), *args],
-            stdout=self._log,
-            stderr=subprocess.STDOUT,
-            stdin=subprocess.DEVNULL,
-        )
-
-    @property
-    def pid(self) -> int:
-        return self.process.pid
-
-    def output(self) -> str:
-        self._log.flush()
-        return self.log_path.read_text(errors="replace")
-
-    def alive(self) -> bool:
-        return self.process.poll() is None
-
-    def stop(self, timeout: float = 10.0) -> int:
-        """SIGINT, wait up to ``timeout`` s, then SIGKILL. Returns the exit code."""
-        if self.alive():
-            os.kill(self.pid, signal.SIGINT)
-            try:
-                self.process.wait(timeout)
-            except subprocess.TimeoutExpired:
-                os.kill(self.pid, signal.SIGKILL)
-                self.process.wait(5.0)
-        self._log.close()
-        return self.process.returncode
-
-
 @pytest.fixture
 def start_node(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
     """Factory: ``start_node(package, executable, *args)`` starts a node process."""
     started: list[NodeProcess] = []
 
     def start(package: str, executable: str, *args: str) -> NodeProcess:
-        node = NodeProcess(package, executable, list(args), tmp_path)
+        node = NodeProcess(INSTALL, package, executable, list(args), tmp_path)
         started.append(node)
         return node
 
