@@ -1,0 +1,75 @@
+"""The suite's main job on the simulator, end to end.
+
+Starts the suite's nodes (each in its own process, from its installed executable), runs the
+thesis' examples through their services and the simulator's figure runs, saves every figure
+under ``runs/demo-<time>/``, and stops the nodes by PID. Run it with ``scripts/demo``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from wam_description.node_process import NodeProcess, installed_executable
+
+WORKSPACE = Path(__file__).resolve().parents[1]
+INSTALL = WORKSPACE / "install"
+
+# (package, executable) of each node the examples talk to.
+NODES = [
+    ("wam_interp", "interp_node"),
+    ("wam_planner", "planner_node"),
+]
+# (package, executable, what it shows): each takes --output-dir and saves its figures there.
+EXAMPLES = [
+    ("wam_interp", "galileo_example", "thesis §3.4: Galileo satellite orientation (A3.1)"),
+    ("wam_planner", "example_2_1", "thesis example 2.1: cubic spline by Newton's method"),
+    ("wam_planner", "example_2_2", "thesis example 2.2: minimum tangential acceleration on S²"),
+    ("wam_planner", "example_2_3", "thesis example 2.3: WAM tip on a sphere, via the service"),
+    ("wam_sim", "sim_figures", "simulator: gravity swing and rigid plane contact"),
+]
+
+
+def run_example(package: str, executable: str, output_dir: Path, log_dir: Path) -> bool:
+    log = log_dir / f"{package}.{executable}.log"
+    command = [
+        str(installed_executable(INSTALL, package, executable)),
+        "--output-dir",
+        str(output_dir),
+    ]
+    started = time.monotonic()
+    with log.open("w") as out:
+        result = subprocess.run(command, stdout=out, stderr=subprocess.STDOUT, timeout=900)
+    elapsed = time.monotonic() - started
+    status = "ok" if result.returncode == 0 else f"FAILED (exit {result.returncode}, see {log})"
+    print(f"  {package}/{executable}: {status} in {elapsed:.1f} s")
+    return result.returncode == 0
+
+
+def main() -> int:
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    run_dir = WORKSPACE / "runs" / time.strftime("demo-%Y%m%d-%H%M%S")
+    log_dir = run_dir / "logs"
+    log_dir.mkdir(parents=True)
+    print(f"demo: output in {run_dir}")
+    nodes = [NodeProcess(INSTALL, pkg, exe, [], log_dir) for pkg, exe in NODES]
+    ok = True
+    try:
+        for package, executable, what in EXAMPLES:
+            print(f"- {what}")
+            ok &= run_example(package, executable, run_dir / package, log_dir)
+    finally:
+        for node in nodes:
+            node.stop()
+    figures = sorted(run_dir.rglob("*.png"))
+    print(f"demo: {len(figures)} figures saved:")
+    for figure in figures:
+        print(f"  {figure.relative_to(WORKSPACE)}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
