@@ -21,5 +21,10 @@ setup(
         "C2 orientation interpolation on SO(3) and S2 by rolling and wrapping (thesis ch. 3)."
     ),
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "interp_node = wam_interp.interp_node:main",
+            "galileo_example = wam_interp.examples.galileo:main",
+        ]
+    },
 )

@@ -1,0 +1,1 @@
+"""Example clients of the wam_interp services (installed with the package)."""
