@@ -1,6 +1,8 @@
 # Source this file (bash) to use the workspace: `source scripts/env.sh`.
 # Sets up ROS 2 Jazzy (system install or the venv's PyPI wheels), the venv, the built
 # workspace (unless --no-install), and keeps DDS discovery on the loopback interface.
+# ROS and colcon setup files read unset variables: relax `set -u` while sourcing them.
+case $- in *u*) _wam_nounset=1; set +u ;; *) _wam_nounset= ;; esac
 _wam_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _wam_venv="$_wam_root/.venv"
 
@@ -29,3 +31,5 @@ fi
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 unset _wam_root _wam_venv
+if [ -n "$_wam_nounset" ]; then set -u; fi
+unset _wam_nounset
