@@ -66,18 +66,16 @@ def as_arrays(response: InterpolateOrientation.Response) -> tuple[np.ndarray, ..
     return Rotation.from_quat(quats).as_matrix(), np.array(vectors[0]), np.array(vectors[1])
 
 
-def plot_snapshots(axes, rotations: np.ndarray, title: str) -> None:
-    """Body frames (x red, y green, z blue) in a row, one per snapshot time."""
-    for k, R in enumerate(rotations):
-        origin = np.array([1.5 * k, 0.0, 0.0])
-        for axis, colour in zip(R.T, "rgb", strict=True):
-            axes.quiver(*origin, *axis, color=colour, linewidth=1.2)
-    axes.set_title(title)
-    axes.set_xlim(-1, 1.5 * len(rotations))
-    axes.set_ylim(-1.5, 1.5)
-    axes.set_zlim(-1.5, 1.5)
-    axes.set_box_aspect((1.5 * len(rotations) + 1, 3, 3))
+def plot_frame(axes, R: np.ndarray, title: str) -> None:
+    """Body frame of R (x red, y green, z blue) over the grey world frame."""
+    for axis, colour in zip(np.eye(3), ("0.8",) * 3, strict=True):
+        axes.quiver(0, 0, 0, *axis, color=colour, linewidth=0.8)
+    for axis, colour in zip(R.T, "rgb", strict=True):
+        axes.quiver(0, 0, 0, *axis, color=colour, linewidth=1.8)
+    for limits in (axes.set_xlim, axes.set_ylim, axes.set_zlim):
+        limits(-1, 1)
     axes.set_axis_off()
+    axes.set_title(title, fontsize=8)
 
 
 def save_figures(results: dict, dense: np.ndarray, snapshot_times: np.ndarray, out: Path) -> None:
@@ -86,11 +84,12 @@ def save_figures(results: dict, dense: np.ndarray, snapshot_times: np.ndarray, o
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(14, 5))
+    fig = plt.figure(figsize=(2.0 * SNAPSHOTS, 4.4))
     for row, chart in enumerate(CHARTS):
-        axes = fig.add_subplot(2, 1, row + 1, projection="3d")
-        name = "φ (exp)" if chart == "exp" else "φ_GS (Gram-Schmidt)"
-        plot_snapshots(axes, results[chart]["snapshots"], f"{name}: γ(kT/14), k = 0…14")
+        for k, (t, R) in enumerate(zip(snapshot_times, results[chart]["snapshots"], strict=True)):
+            axes = fig.add_subplot(2, SNAPSHOTS, row * SNAPSHOTS + k + 1, projection="3d")
+            plot_frame(axes, R, f"{chart}\nt = {t:.3f}" if k == 0 else f"t = {t:.3f}")
+    fig.suptitle("Galileo example (§3.4): γ(kT/14), top φ (exp), bottom φ_GS (Gram-Schmidt)")
     fig.savefig(out / "galileo_snapshots.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
