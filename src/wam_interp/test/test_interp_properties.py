@@ -11,7 +11,7 @@ from wam_interp.interpolation import RollingInterpolator
 from wam_interp.sphere import SphereInterpolator
 
 SEEDS = st.integers(min_value=0, max_value=2**32 - 1)
-PROPERTY = settings(derandomize=True, max_examples=25, deadline=None)
+PROPERTY = settings(derandomize=True, database=None, max_examples=25, deadline=None)
 # Largest keyframe offset from R₀: keeps rolled keyframes inside each chart's domain
 # (below π for φ; below π/2, inside 𝒬 of Eq. 3.3.3, for φ_GS).
 MAX_OFFSET = {"exp": 1.2, "gram_schmidt": 0.7}
@@ -95,7 +95,7 @@ def test_analytic_rates(seed, chart):
     check_rates_match_finite_differences(seed, chart)
 
 
-@settings(derandomize=True, max_examples=10, deadline=None)
+@settings(derandomize=True, database=None, max_examples=10, deadline=None)
 @given(SEEDS, st.sampled_from(["exp", "gram_schmidt"]))
 def test_factored_evaluation_equals_step_7(seed, chart):
     check_closed_form_is_step_7(seed, chart)
