@@ -3,7 +3,7 @@
 import pytest
 
 from wam_description.parameters import declare_defaults, node_defaults
-from wam_description.rejections import RejectionCounter
+from wam_description.rejections import InputError, RejectionCounter
 
 YAML = """
 demo_node:
@@ -62,3 +62,13 @@ def test_rejection_counter_counts_per_kind():
     assert counter.total == 3
     assert counter.as_dict() == {"times": 2, "chart": 1}
     assert ("rejected.times", "2") in counter.diagnostic_values()
+
+
+def test_out_of_range_parameter_is_rejected_by_name(monkeypatch, tmp_path):
+    path = tmp_path / "p.yaml"
+    path.write_text(YAML)
+    monkeypatch.setattr("wam_description.parameters.config_path", lambda package: path)
+    with pytest.raises(InputError, match=r"parameter rate: -1.0 outside \[0.0, None\]"):
+        declare_defaults(FakeNode({"rate": -1.0}), "demo", "demo_node", {"rate": (0.0, None)})
+    with pytest.raises(InputError, match=r"parameter gains\.kp"):
+        declare_defaults(FakeNode({}), "demo", "demo_node", {"gains.kp": (0.0, 1.5)})

@@ -6,6 +6,7 @@ mathematics stay ROS-free.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 
 import rclpy
@@ -13,7 +14,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from wam_description.rejections import RejectionCounter
+from wam_description.rejections import InputError, RejectionCounter
 
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
@@ -27,7 +28,11 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
     rclpy.init()
     node = None
     try:
-        node = make_node()
+        try:
+            node = make_node()
+        except InputError as err:  # bad parameters: one clear line, no traceback
+            print(f"error: {err}", file=sys.stderr)
+            raise SystemExit(2) from None
         executor = executor_factory()
         executor.add_node(node)
         while rclpy.ok():

@@ -14,6 +14,10 @@ from typing import Any, Protocol
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
+from wam_description.rejections import InputError
+
+Range = tuple[float | None, float | None]
+
 
 class _DeclaresParameters(Protocol):
     def declare_parameter(self, name: str, value: Any = ...) -> Any: ...
@@ -46,13 +50,33 @@ def node_defaults(package: str, node_name: str, path: Path | None = None) -> dic
     return _flatten(params)
 
 
-def declare_defaults(node: _DeclaresParameters, package: str, node_name: str) -> dict[str, Any]:
+def check_range(name: str, value: Any, bounds: Range) -> None:
+    """Raise :class:`InputError` unless every number in ``value`` lies within ``bounds``."""
+    low, high = bounds
+    for number in value if isinstance(value, list | tuple) else [value]:
+        if (low is not None and number < low) or (high is not None and number > high):
+            raise InputError(f"parameter {name}: {value!r} outside [{low}, {high}]")
+
+
+def declare_defaults(
+    node: _DeclaresParameters,
+    package: str,
+    node_name: str,
+    ranges: dict[str, Range] | None = None,
+) -> dict[str, Any]:
     """Declare every default of ``node_name`` on ``node``; return the values in effect.
 
     Values given on the command line or in a ``--params-file`` override the defaults, and
-    the returned dict holds what the node will actually use.
+    the returned dict holds what the node will actually use. An override of the wrong type,
+    or a number outside its entry of ``ranges`` (``{name: (low, high)}``, either bound may be
+    ``None``), raises :class:`InputError` naming the parameter.
     """
     values = {}
     for name, default in node_defaults(package, node_name).items():
-        values[name] = node.declare_parameter(name, default).value
+        try:
+            values[name] = node.declare_parameter(name, default).value
+        except Exception as err:  # rclpy's InvalidParameterTypeException and kin
+            raise InputError(f"parameter {name}: {err}") from None
+        if ranges and name in ranges:
+            check_range(name, values[name], ranges[name])
     return values
