@@ -104,3 +104,12 @@ def test_valid_and_malformed_requests(interp_node, service_caller):
     assert reply.success, "node keeps serving after rejections"
     assert interp_node.alive()
     assert interp_node.output().count("rejected request") == len(cases)
+
+
+def test_out_of_range_parameter_stops_the_node_with_one_line(start_node):
+    node = start_node(
+        "wam_interp", "interp_node", "--ros-args", "-p", "quaternion_norm_tolerance:=-1.0"
+    )
+    assert node.process.wait(30) == 2
+    assert "error: parameter quaternion_norm_tolerance: -1.0 outside [0.0, 0.5]" in node.output()
+    assert "Traceback" not in node.output()

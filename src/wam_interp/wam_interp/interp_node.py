@@ -27,6 +27,11 @@ from wam_interp.interpolation import RollingInterpolator
 from wam_interp.so3 import OutsideDomainError
 
 NODE_NAME = "interp_node"
+PARAMETER_RANGES = {
+    "quaternion_norm_tolerance": (0.0, 0.5),
+    "max_sample_times": (1, 10_000_000),
+    "diagnostics_period": (0.01, None),
+}
 
 
 def _finite(name: str, values: Sequence[float]) -> NDArray:
@@ -94,7 +99,7 @@ class InterpNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.params = declare_defaults(self, "wam_interp", NODE_NAME)
+        self.params = declare_defaults(self, "wam_interp", NODE_NAME, PARAMETER_RANGES)
         self.rejections = RejectionCounter()
         publish_rejections_periodically(self, self.rejections, self.params["diagnostics_period"])
         self.create_service(
