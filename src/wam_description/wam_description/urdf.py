@@ -31,6 +31,9 @@ from wam_description.reference import (
     wam4,
 )
 
+# Radius (m) of the tubes drawn for the arm links (display only).
+_LINK_RADIUS = 0.06
+
 
 def _rpy(rotation: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw (URDF convention R = Rz(y) Ry(p) Rx(r)) of a rotation matrix."""
@@ -143,20 +146,78 @@ def build_urdf(payload: str) -> str:
         body = ET.SubElement(robot, "link", name=child)
         com_frame = b @ _translation(link["com"])
         _inertial(body, link["mass"], com_frame, np.asarray(link["inertia"], dtype=float))
+        _link_geometry(body, b[:3, 3] if i < 3 else (b @ _tool_transform())[:3, 3])
         parent, parent_b = child, b
     _add_end_effector(robot, payload, parent_b)
     ET.indent(robot)
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
 
-def _add_end_effector(robot: ET.Element, payload: str, b4: np.ndarray) -> None:
+def _tool_transform() -> np.ndarray:
     tool = tool_row()
+    return dh_transform(tool["a"], tool["alpha"], tool["d"], tool["theta"])
+
+
+def _segment_transform(end: np.ndarray) -> tuple[np.ndarray, float]:
+    """Frame at the middle of the segment 0 → ``end`` with z along it, and its length."""
+    length = float(np.linalg.norm(end))
+    z = end / length
+    x = np.cross([0.0, 0.0, 1.0], z) if abs(z[2]) < 0.99 else np.array([1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    tf = np.eye(4)
+    tf[:3, :3] = np.column_stack([x, np.cross(z, x), z])
+    tf[:3, 3] = end / 2
+    return tf, length
+
+
+def _shape(parent: ET.Element, kind: str, transform: np.ndarray, geometry: ET.Element) -> None:
+    element = ET.SubElement(parent, kind)
+    _origin(element, transform)
+    element.append(geometry)
+
+
+def _geometry(tag: str, **size: float) -> ET.Element:
+    geometry = ET.Element("geometry")
+    ET.SubElement(geometry, tag, {k: _num(v) for k, v in size.items()})
+    return geometry
+
+
+def _link_geometry(body: ET.Element, next_joint: np.ndarray) -> None:
+    """Visual and collision shapes of an arm link: a joint housing and a tube to the next joint.
+
+    Simple primitives sized to the WAM's links (for display and coarse collision checks only;
+    the dynamics use the inertial data).
+    """
+    for kind in ("visual", "collision"):
+        _shape(body, kind, np.eye(4), _geometry("sphere", radius=_LINK_RADIUS))
+        if np.linalg.norm(next_joint) > 1e-9:
+            tf, length = _segment_transform(next_joint)
+            _shape(body, kind, tf, _geometry("cylinder", radius=_LINK_RADIUS, length=length))
+
+
+def _part_geometry(body: ET.Element, parts: list[dict]) -> None:
+    """Visual and collision shapes of rigid parts (cylinders along z or x, spheres)."""
+    along_x = np.eye(4)
+    along_x[:3, :3] = [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]
+    for kind in ("visual", "collision"):
+        for part in parts:
+            tf = _translation(part["center"])
+            if part["shape"] == "sphere":
+                geometry = _geometry("sphere", radius=part["radius"])
+            else:
+                geometry = _geometry("cylinder", radius=part["radius"], length=part["length"])
+                if part["shape"] == "cylinder_x":
+                    tf = tf @ along_x
+            _shape(body, kind, tf, geometry)
+
+
+def _add_end_effector(robot: ET.Element, payload: str, b4: np.ndarray) -> None:
     _fixed_joint(
         robot,
         "wam_tool_plate_joint",
         names.LINK_FRAMES[3],
         names.TOOL_PLATE_FRAME,
-        b4 @ dh_transform(tool["a"], tool["alpha"], tool["d"], tool["theta"]),
+        b4 @ _tool_transform(),
     )
     ET.SubElement(robot, "link", name=names.TOOL_PLATE_FRAME)
     sensor = payloads()["jr3_sensor"]
@@ -184,7 +245,9 @@ def _add_end_effector(robot: ET.Element, payload: str, b4: np.ndarray) -> None:
 
 def _rigid_body(robot: ET.Element, name: str, parts: list[dict]) -> None:
     mass, com, inertia = combine_parts(parts)
-    _inertial(ET.SubElement(robot, "link", name=name), mass, _translation(list(com)), inertia)
+    body = ET.SubElement(robot, "link", name=name)
+    _inertial(body, mass, _translation(list(com)), inertia)
+    _part_geometry(body, parts)
 
 
 def urdf_path(payload: str) -> Path:
