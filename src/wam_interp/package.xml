@@ -7,14 +7,15 @@
   <maintainer email="wam-suite@example.org">WAM suite maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- Pinocchio: the 'pin' wheel from PyPI, or ros-jazzy-pinocchio on a ROS install. -->
-  <exec_depend>pinocchio</exec_depend>
   <exec_depend>rclpy</exec_depend>
-  <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
+  <exec_depend>wam_interfaces</exec_depend>
 
+  <test_depend>python3-hypothesis</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
