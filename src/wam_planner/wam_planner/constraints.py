@@ -1,0 +1,35 @@
+"""Inequality constraints C′(y) < 0 on single coordinates: joint position limits (Eq. 2.5.5)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from wam_planner.problem import Constraint, Derivatives
+
+
+class CoordinateBound:
+    """C′(y) = s (y_j − b): y_j < b for s = +1 (upper bound), y_j > b for s = −1 (lower)."""
+
+    def __init__(self, index: int, bound: float, sign: float) -> None:
+        self.index, self.bound, self.sign = int(index), float(bound), float(sign)
+
+    def __call__(self, y: NDArray) -> Derivatives:
+        count, p = y.shape
+        gradient = np.zeros((count, p))
+        gradient[:, self.index] = self.sign
+        value = self.sign * (y[:, self.index] - self.bound)
+        return Derivatives(value, gradient, np.zeros((count, p, p)))
+
+
+def box_bounds(lower: ArrayLike, upper: ArrayLike) -> list[Constraint]:
+    """lower < y < upper as 2p inequality constraints (finite bounds only)."""
+    constraints: list[Constraint] = []
+    for j, (lo, hi) in enumerate(
+        zip(np.asarray(lower, float), np.asarray(upper, float), strict=True)
+    ):
+        if np.isfinite(lo):
+            constraints.append(CoordinateBound(j, lo, -1.0))
+        if np.isfinite(hi):
+            constraints.append(CoordinateBound(j, hi, 1.0))
+    return constraints
