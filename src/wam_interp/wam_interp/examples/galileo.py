@@ -73,7 +73,8 @@ def plot_frame(axes, R: np.ndarray, title: str) -> None:
     for axis, colour in zip(R.T, "rgb", strict=True):
         axes.quiver(0, 0, 0, *axis, color=colour, linewidth=1.8)
     for limits in (axes.set_xlim, axes.set_ylim, axes.set_zlim):
-        limits(-1, 1)
+        limits(-0.75, 0.75)
+    axes.set_box_aspect((1, 1, 1), zoom=1.5)
     axes.set_axis_off()
     axes.set_title(title, fontsize=8)
 
@@ -84,12 +85,17 @@ def save_figures(results: dict, dense: np.ndarray, snapshot_times: np.ndarray, o
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(2.0 * SNAPSHOTS, 4.4))
-    for row, chart in enumerate(CHARTS):
+    rows, columns = 3, SNAPSHOTS // 3  # each chart's snapshots on a 3 x 5 grid, side by side
+    fig = plt.figure(figsize=(3.2 * columns, 3.0 * rows))
+    for c, chart in enumerate(CHARTS):
         for k, (t, R) in enumerate(zip(snapshot_times, results[chart]["snapshots"], strict=True)):
-            axes = fig.add_subplot(2, SNAPSHOTS, row * SNAPSHOTS + k + 1, projection="3d")
-            plot_frame(axes, R, f"{chart}\nt = {t:.3f}" if k == 0 else f"t = {t:.3f}")
-    fig.suptitle("Galileo example (§3.4): γ(kT/14), top φ (exp), bottom φ_GS (Gram-Schmidt)")
+            index = (k // columns) * 2 * columns + c * columns + k % columns + 1
+            axes = fig.add_subplot(rows, 2 * columns, index, projection="3d")
+            plot_frame(axes, R, f"t = {t:.3f}")
+    for c, chart in enumerate(CHARTS):
+        fig.text((c + 0.5) / 2, 0.93, f"chart {chart}", ha="center", fontsize=12)
+    fig.suptitle("Galileo example (§3.4): γ(kT/14); left φ (exp), right φ_GS (Gram-Schmidt)")
+    fig.subplots_adjust(wspace=0.0, hspace=0.05)
     fig.savefig(out / "galileo_snapshots.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
 
