@@ -1,0 +1,196 @@
+"""Frictionless point contacts of the probe with surfaces (thesis §4.2.1, §4.4, §4.5).
+
+A contact is a sphere of radius ``r`` centred on a frame of the probe (``r = 0`` for the pawn's
+tip ``wam_tip``; the dumbbell spheres ``wam_dumbbell_sphere1/2``) touching a plane through
+``p_s`` with unit outward normal ``n`` (pointing into free space). Its gap is
+
+    φ(q) = nᵀ (p(q) − p_s) − r   (≥ 0 in free space),
+
+and, with the surface fixed, the contact's row of the joint-space constraint matrix of
+Eq. 4.2.7 is ``N_jᵀ = nᵀ J_p(q)`` (``J_p`` the linear Jacobian of the sphere centre, base
+axes; equal to ``Nᵀ J`` with ``N = [n; p × n]`` of Eq. 4.2.6). Its drift term of Eq. 4.2.18 is
+``Ṅ_jᵀ q̇ = nᵀ J̇_p q̇``, the normal part of the centre's classical acceleration at ``q̈ = 0``.
+
+Sign convention: ``λ`` is the normal force the surface exerts on the robot along ``+n``
+(``λ ≥ 0`` for a unilateral contact); the thesis' ``α'`` (robot on environment) is ``−λ``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+import pinocchio as pin
+
+from wam_description import names
+from wam_description.reference import payloads
+from wam_description.rejections import InputError
+
+LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class EnvironmentType(IntEnum):
+    """Values of ``wam_interfaces/ContactModel.type``."""
+
+    NONE = 0
+    PLANE = 1
+    DUAL_WALLS = 2
+
+
+class ContactKind(IntEnum):
+    """Values of ``wam_interfaces/SetEnvironment.contact_kind``."""
+
+    RIGID = 0
+    COMPLIANT = 1
+
+
+#: payload each environment needs, and the probe frames that touch its surfaces (in order)
+ENVIRONMENT_PAYLOAD = {EnvironmentType.PLANE: "pawn", EnvironmentType.DUAL_WALLS: "dumbbell"}
+ENVIRONMENT_FRAMES = {
+    EnvironmentType.NONE: (),
+    EnvironmentType.PLANE: (names.TIP_FRAME,),
+    EnvironmentType.DUAL_WALLS: names.DUMBBELL_SPHERE_FRAMES,
+}
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A plane through ``point`` with unit outward ``normal`` (base frame)."""
+
+    point: np.ndarray
+    normal: np.ndarray
+
+
+@dataclass(frozen=True)
+class Environment:
+    """The contact environment: surfaces touched by the probe frames, and the contact law."""
+
+    type: EnvironmentType = EnvironmentType.NONE
+    surfaces: tuple[Surface, ...] = ()
+    kind: ContactKind = ContactKind.RIGID
+    stiffness: float = 0.0  # N/m, compliant only
+    damping: float = 0.0  # N·s/m, compliant only
+    frames: tuple[str, ...] = field(default=())
+    radii: tuple[float, ...] = field(default=())
+
+    @property
+    def count(self) -> int:
+        return len(self.surfaces)
+
+
+def _surface(point, normal, index: int) -> Surface:
+    point, normal = np.asarray(point, dtype=float), np.asarray(normal, dtype=float)
+    if point.shape != (3,) or normal.shape != (3,):
+        raise InputError(f"surface {index}: point and normal must have 3 components")
+    if not (np.all(np.isfinite(point)) and np.all(np.isfinite(normal))):
+        raise InputError(f"surface {index}: point and normal must be finite")
+    length = float(np.linalg.norm(normal))
+    if length < 1e-9:
+        raise InputError(f"surface {index}: normal must be non-zero")
+    if abs(length - 1.0) > 1e-3:
+        raise InputError(f"surface {index}: normal must be a unit vector (|n| = {length:.6g})")
+    return Surface(point, normal / length)
+
+
+def make_environment(
+    env_type: int,
+    points,
+    normals,
+    payload: str,
+    kind: int = ContactKind.RIGID,
+    stiffness: float = 0.0,
+    damping: float = 0.0,
+) -> Environment:
+    """Validated :class:`Environment`; raises :class:`InputError` with the reason otherwise."""
+    try:
+        env_type = EnvironmentType(env_type)
+    except ValueError:
+        raise InputError(
+            f"unknown environment type {env_type}; use 0 NONE, 1 PLANE, 2 DUAL_WALLS"
+        ) from None
+    try:
+        kind = ContactKind(kind)
+    except ValueError:
+        raise InputError(f"unknown contact kind {kind}; use 0 RIGID or 1 COMPLIANT") from None
+    frames = ENVIRONMENT_FRAMES[env_type]
+    if len(points) != len(frames) or len(normals) != len(frames):
+        raise InputError(
+            f"{env_type.name} needs {len(frames)} surface point(s) and normal(s), "
+            f"got {len(points)} and {len(normals)}"
+        )
+    needed = ENVIRONMENT_PAYLOAD.get(env_type)
+    if needed is not None and needed != payload:
+        raise InputError(f"{env_type.name} needs the {needed} payload; the simulator has {payload}")
+    if kind is ContactKind.COMPLIANT and env_type is not EnvironmentType.NONE:
+        if not (np.isfinite(stiffness) and stiffness > 0.0):
+            raise InputError(f"compliant contact needs stiffness > 0 N/m, got {stiffness}")
+        if not (np.isfinite(damping) and damping >= 0.0):
+            raise InputError(f"compliant contact needs damping >= 0 N·s/m, got {damping}")
+    surfaces = tuple(
+        _surface(p, n, i) for i, (p, n) in enumerate(zip(points, normals, strict=True))
+    )
+    if len(surfaces) == 2 and abs(float(surfaces[0].normal @ surfaces[1].normal)) > 0.99:
+        raise InputError("the two walls must not be parallel")
+    spheres = payloads()["payloads"][payload]["contact_spheres"]
+    radii = (0.0,) if env_type is EnvironmentType.PLANE else tuple(s["radius"] for s in spheres)
+    return Environment(
+        env_type, surfaces, kind, float(stiffness), float(damping), frames, radii[: len(frames)]
+    )
+
+
+def walls_through(centres: np.ndarray, radius: float, opening: np.ndarray) -> list[Surface]:
+    """Two perpendicular walls (a V groove, Fig. 4.12) touching spheres at ``centres`` (2x3).
+
+    The wall normals lie in the plane of the beam direction ``u`` and the unit ``opening``
+    direction ``w`` (perpendicular to ``u``): ``n₁ ∝ w − u`` and ``n₂ ∝ w + u``, so pushing the
+    dumbbell along ``−w`` presses both spheres on their walls.
+    """
+    u = centres[0] - centres[1]
+    u /= np.linalg.norm(u)
+    normals = ((opening - u) / np.sqrt(2.0), (opening + u) / np.sqrt(2.0))
+    return [Surface(c - radius * n, n) for c, n in zip(centres, normals, strict=True)]
+
+
+class ContactKinematics:
+    """Gaps, constraint rows ``N_jᵀ`` and drifts ``Ṅ_jᵀ q̇`` of an environment's contacts.
+
+    Preallocated for the environment; :meth:`evaluate` fills :attr:`gap` (m), :attr:`gap_rate`
+    (m/s), :attr:`rows` (m×4, Eq. 4.2.7), :attr:`drift` (m/s², Eq. 4.2.18) and
+    :attr:`centres` (m×3) at ``(q, q̇)`` using the Pinocchio ``data`` given.
+    """
+
+    def __init__(self, model: pin.Model, environment: Environment) -> None:
+        self.model = model
+        self.environment = environment
+        self.frame_ids = [model.getFrameId(f) for f in environment.frames]
+        m = environment.count
+        self.normals = np.array([s.normal for s in environment.surfaces]).reshape(m, 3)
+        self.offsets = np.array(
+            [
+                s.normal @ s.point + r
+                for s, r in zip(environment.surfaces, environment.radii, strict=True)
+            ]
+        )
+        self.gap = np.zeros(m)
+        self.gap_rate = np.zeros(m)
+        self.drift = np.zeros(m)
+        self.rows = np.zeros((m, model.nv))
+        self.centres = np.zeros((m, 3))
+
+    @property
+    def count(self) -> int:
+        return len(self.frame_ids)
+
+    def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
+        pin.computeJointJacobiansTimeVariation(self.model, data, q, v)
+        for i, fid in enumerate(self.frame_ids):
+            n = self.normals[i]
+            centre = pin.updateFramePlacement(self.model, data, fid).translation
+            row = n @ pin.getFrameJacobian(self.model, data, fid, LOCAL_WORLD_ALIGNED)[:3]
+            dJ = pin.getFrameJacobianTimeVariation(self.model, data, fid, LOCAL_WORLD_ALIGNED)
+            self.centres[i] = centre
+            self.rows[i] = row
+            self.gap[i] = n @ centre - self.offsets[i]
+            self.gap_rate[i] = row @ v
+            self.drift[i] = n @ (dJ[:3] @ v)

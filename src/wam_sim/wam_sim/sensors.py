@@ -1,0 +1,92 @@
+"""The WAM's sensors as the suite's drivers see them: encoder counts and the raw JR3 wrench.
+
+Encoders: the resolvers' simulated shaft encoders, ``counts_per_revolution`` per motor turn,
+latched by the ServoToGo card in ``counter_bits``-bit counters that wrap around
+(``wam_description.transmission``).
+
+JR3 (appendix C.3): the sensor reads the wrench the probe (everything beyond the sensing
+reference, frame ``jr3_sensor``) exerts on it, in that frame. By Newton–Euler for the probe,
+
+    w = w_gravity + w_contact − (I a + v ×* I v),
+
+with ``I`` the probe's spatial inertia (``payloads.yaml``: m = 0.200 kg and m·CoM =
+(0, 0, 0.00405) kg·m, Eqs. C.3.2–C.3.5), ``v, a`` its spatial velocity and acceleration, the
+gravity wrench of Eq. C.3.1 ``[m Eg; CoM × m Eg]`` (``E g`` gravity in sensor axes), and the
+contact forces ``λ n`` acting through the contact sphere centres. A constant bias and optional
+white noise are added.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from wam_description import names
+from wam_description.reference import payloads
+from wam_description.transmission import Transmission
+from wam_description.urdf import combine_parts
+
+LOCAL = pin.ReferenceFrame.LOCAL
+
+
+def encoder_counts(transmission: Transmission, q: np.ndarray) -> np.ndarray:
+    """Raw wrapped counter values of the four motors at joint angles ``q``."""
+    return transmission.encoder_counts(transmission.motor_positions(q))
+
+
+def probe_inertia(payload: str) -> pin.Inertia:
+    """Spatial inertia of the probe beyond the JR3 sensing reference, in frame jr3_sensor."""
+    mass, com, inertia = combine_parts(payloads()["payloads"][payload]["parts"])
+    return pin.Inertia(mass, com, inertia)
+
+
+class ForceSensor:
+    """The JR3 6-axis sensor between link 4 and the probe: raw wrench ``[f; τ]`` in its frame."""
+
+    def __init__(
+        self,
+        model: pin.Model,
+        payload: str,
+        bias: np.ndarray,
+        noise_std: np.ndarray,
+        rng: np.random.Generator,
+    ) -> None:
+        self.model = model
+        self.data = model.createData()
+        self.frame_id = model.getFrameId(names.SENSOR_FRAME)
+        self.inertia = probe_inertia(payload)
+        self.bias = np.asarray(bias, dtype=float)
+        self.noise_std = np.asarray(noise_std, dtype=float)
+        self.rng = rng
+        self.noise_on = False
+
+    def true_wrench(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        a: np.ndarray,
+        forces: np.ndarray,
+        centres: np.ndarray,
+        normals: np.ndarray,
+    ) -> np.ndarray:
+        """The wrench the probe exerts on the sensor (no bias, no noise), sensor axes."""
+        model, data, inertia = self.model, self.data, self.inertia
+        pin.forwardKinematics(model, data, q, v, a)
+        placement = pin.updateFramePlacement(model, data, self.frame_id)
+        velocity = pin.getFrameVelocity(model, data, self.frame_id, LOCAL)
+        acceleration = pin.getFrameAcceleration(model, data, self.frame_id, LOCAL)
+        R, p = placement.rotation, placement.translation
+        gravity = inertia * pin.Motion(R.T @ model.gravity.linear, np.zeros(3))
+        wrench = (gravity - inertia * acceleration - inertia.vxiv(velocity)).vector
+        for lam, centre, normal in zip(forces, centres, normals, strict=True):
+            f = R.T @ (lam * normal)
+            wrench[:3] += f
+            wrench[3:] += pin.skew(R.T @ (centre - p)) @ f
+        return wrench
+
+    def reading(self, true_wrench: np.ndarray) -> np.ndarray:
+        """Raw reading: true wrench + bias (+ white noise when :attr:`noise_on`)."""
+        wrench = true_wrench + self.bias
+        if self.noise_on:
+            wrench = wrench + self.noise_std * self.rng.standard_normal(6)
+        return wrench
