@@ -21,5 +21,10 @@ setup(
         "1 kHz physics simulator of the 4-DOF WAM in contact, with motor-level I/O: the default robot of the suite."
     ),
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "sim_node = wam_sim.sim_node:main",
+            "sim_figures = wam_sim.figures:main",
+        ]
+    },
 )

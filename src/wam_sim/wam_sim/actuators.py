@@ -1,6 +1,8 @@
 """The WAM's actuators as the ServoToGo card drives them: currents → motor → joint torques.
 
-Per motor: the amplifier saturates the commanded current ``I`` at its limit; the motor gives
+Per motor: the amplifier saturates the commanded current ``I`` at its limit (wam4.yaml has
+no published amplifier limit; the currents of the cable-limited motor torques are used, like
+the pucks' MT); the motor gives
 ``τ_m = K_t I + τ_ripple`` with the ripple of Eq. C.1.1, ``τ_ripple = f₁(θ) I + f₂(θ)``
 (``θ`` the rotor angle; ``f₁`` the electromagnetic torque fluctuation, ``f₂`` the cogging
 torque); the cable transmission gives the joint torques ``τ = mt2jt · τ_m`` (J2/J3 differential

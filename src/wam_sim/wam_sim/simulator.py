@@ -34,9 +34,8 @@ class SimulatorConfig:
     substeps: int = 1
     gravity: bool = True
     baumgarte_frequency: float = 100.0
-    current_limit: tuple[float, ...] = ()  # A per motor; () = the cable-limited currents
     command_limit: float = 13.8  # A: larger commands are rejected
-    viscous_friction: tuple[float, ...] = ()  # N·m·s/rad; () = the model's joint damping
+    viscous_friction_scale: float = 1.0  # times the model's joint damping (wam4.yaml)
     coulomb_friction: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # N·m
     coulomb_smoothing_speed: float = 0.01  # rad/s
     ripple: TorqueRipple = field(default_factory=lambda: TorqueRipple(0.04, 6, 0.005, 24))
@@ -90,18 +89,16 @@ class Simulator:
         self.model = model_with_gravity(self.wam.model, config.gravity)
         self.dynamics = ContactDynamics(self.model, config.baumgarte_frequency)
         nq = self.wam.nq
-        viscous = config.viscous_friction or tuple(self.wam.model.damping)
         self.friction = JointFriction(
-            _vector(viscous, nq, "viscous_friction"),
+            config.viscous_friction_scale * self.wam.model.damping,
             _vector(config.coulomb_friction, nq, "coulomb_friction"),
             config.coulomb_smoothing_speed,
         )
         self.integrator = Integrator(self.dynamics, config.period, config.substeps, self.friction)
         self._seed_streams()
-        limit = config.current_limit or tuple(self.transmission.current_limit)
         self.actuators = Actuators(
             self.transmission,
-            _vector(limit, nq, "current_limit"),
+            self.transmission.current_limit,
             config.command_limit,
             config.ripple,
             _vector(config.torque_noise_std, nq, "torque_noise_std"),
