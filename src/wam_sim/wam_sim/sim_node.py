@@ -10,7 +10,7 @@ every header; ``/clock`` is published too, but nodes need not use sim time):
   ``…/joint_states`` (position, velocity, effort = the joint torque the motors applied, plus
   the torque-noise disturbance), ``…/joint_accelerations`` (a ``sensor_msgs/JointState``
   holding the time derivative of joint_states: ``position`` = q̇, ``velocity`` = q̈, ``effort``
-  empty) and ``…/contact_wrench/<i>`` (``WrenchStamped`` in ``wam_base``: the force the
+  empty) and ``…/contact_wrench/contact_<i>`` (``WrenchStamped`` in ``wam_base``: the force the
   surface exerts on the probe at contact i, torque about the base origin; zero when free).
 
 Timing: ``lockstep`` integrates cycle k when a valid ``MotorCurrentCommand`` with ``cycle = k``
@@ -57,6 +57,16 @@ from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConf
 NODE_NAME = "sim_node"
 TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
+
+
+def contact_wrench_topic(index: int) -> str:
+    """Ground-truth wrench topic of contact ``index`` (0-based, the ContactModel surface order).
+
+    ROS topic tokens may not start with a digit, so ``…/contact_wrench/contact_<i>``.
+    """
+    return f"{names.SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX}/contact_{index}"
+
+
 PUBLISHED = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
@@ -162,8 +172,7 @@ class SimNode(Node):
         self.state_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
         self.rate_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED)
         self.contact_pubs = [
-            pub(WrenchStamped, f"{names.SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX}/{i}", PUBLISHED)
-            for i in range(MAX_CONTACTS)
+            pub(WrenchStamped, contact_wrench_topic(i), PUBLISHED) for i in range(MAX_CONTACTS)
         ]
         self.create_subscription(
             MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self.on_command, RECEIVED
