@@ -75,3 +75,37 @@ class Sphere:
 
     def project(self, p: NDArray) -> NDArray:
         return self.center + self.radius * self.normals(p)
+
+
+def _plane_alignment(plane: Plane, o: NDArray, p: NDArray) -> Derivatives:
+    count = o.shape[0]
+    gradient = np.zeros((count, 6))
+    gradient[:, :3] = plane.normal
+    return Derivatives(o @ plane.normal, gradient, np.zeros((count, 6, 6)))
+
+
+def _sphere_alignment(sphere: Sphere, o: NDArray, p: NDArray) -> Derivatives:
+    d = p - sphere.center
+    r = np.linalg.norm(d, axis=1)[:, None, None]
+    n = d / r[:, :, 0]
+    c = np.einsum("ki,ki->k", o, n)[:, None, None]
+    eye = np.eye(3)[None]
+    nn = n[:, :, None] * n[:, None, :]
+    dn = (eye - nn) / r  # ∂ν/∂p
+    h_pp = (
+        -(o[:, :, None] * n[:, None, :] + n[:, :, None] * o[:, None, :]) - c * eye + 3 * c * nn
+    ) / r**2
+    hessian = np.block([[np.zeros_like(dn), dn], [dn, h_pp]])
+    gradient = np.hstack([n, np.einsum("kij,ki->kj", dn, o)])
+    return Derivatives(c[:, 0, 0], gradient, hessian)
+
+
+def alignment(surface: Plane | Sphere, o: NDArray, p: NDArray) -> Derivatives:
+    """cos(π − θ) = oᵀν(p) of Eq. 2.5.9 (ν the outward unit normal, o a unit axis).
+
+    Derivatives are with respect to the stacked (o, p) ∈ ℝ⁶. Minimising it turns o against
+    the normal, i.e. into the surface.
+    """
+    if isinstance(surface, Plane):
+        return _plane_alignment(surface, o, p)
+    return _sphere_alignment(surface, o, p)

@@ -1,0 +1,88 @@
+"""Exact derivatives of the end-effector position p(q) and link-4 axis o(q) up to order 3.
+
+For a chain of revolute joints with world axes wⱼ(q) through points aⱼ(q), a vector attached
+beyond joint j turns about wⱼ: ∂p/∂qⱼ = wⱼ × (p − aⱼ), ∂o/∂qⱼ = wⱼ × o, and ∂wₖ/∂qⱼ = wⱼ × wₖ
+for j < k. Applying the rule again gives, for sorted indices i ≤ j ≤ k,
+
+    ∂²p/∂qᵢ∂qⱼ = wᵢ × ∂p/∂qⱼ,     ∂³p/∂qᵢ∂qⱼ∂qₖ = wᵢ × ∂²p/∂qⱼ∂qₖ,
+
+and the same for o. Pinocchio supplies p, o and the frame Jacobian (whose angular rows are
+the wⱼ and linear rows ∂p/∂qⱼ, Eq. 2.2.9); the higher orders follow exactly from cross
+products. o is the z axis of the tip frame, along the forearm (link 4's z axis, Eq. 2.5.10).
+"""
+
+from __future__ import annotations
+
+from itertools import combinations_with_replacement, permutations
+from typing import NamedTuple
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from wam_description import names
+from wam_description.model import LOCAL_WORLD_ALIGNED, WamModel
+
+
+class TipKinematics(NamedTuple):
+    """p (N, 3) with ∂p (N, 3, q), ∂²p (N, 3, q, q), ∂³p (N, 3, q, q, q); o with ∂o, ∂²o."""
+
+    position: NDArray
+    jacobian: NDArray
+    hessian: NDArray
+    third: NDArray
+    axis: NDArray
+    axis_jacobian: NDArray
+    axis_hessian: NDArray
+
+
+def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
+    """Order-(m+1) derivatives from order-m ones: ∂ᵢ X_{s} = wᵢ × X_{s} for i ≤ min(s)."""
+    count, _, q = lower.shape[:3]
+    out = np.zeros((count, 3) + (q,) * order)
+    for index in combinations_with_replacement(range(q), order):
+        value = np.cross(axes[:, index[0]], lower[(slice(None), slice(None), *index[1:])])
+        for perm in set(permutations(index)):
+            out[(slice(None), slice(None), *perm)] = value
+    return out
+
+
+class WamKinematics:
+    """Batched tip kinematics of a :class:`WamModel` with its own Pinocchio Data."""
+
+    def __init__(self, model: WamModel, frame: str = names.TIP_FRAME) -> None:
+        self.model = model
+        self.data = model.create_data()
+        self.frame = model.frame_id(frame)
+        self.nq = model.nq
+
+    def position(self, q: NDArray) -> NDArray:
+        """p(q) for a batch (N, q) → (N, 3)."""
+        out = np.empty((q.shape[0], 3))
+        for k, qk in enumerate(q):
+            pin.framesForwardKinematics(self.model.model, self.data, qk)
+            out[k] = self.data.oMf[self.frame].translation
+        return out
+
+    def first_order(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """p (N, 3), ∂p (N, 3, q), joint axes w (N, q, 3) and o (N, 3)."""
+        count = q.shape[0]
+        p, jac = np.empty((count, 3)), np.empty((count, 3, self.nq))
+        axes, axis = np.empty((count, self.nq, 3)), np.empty((count, 3))
+        for k, qk in enumerate(q):
+            j6 = pin.computeFrameJacobian(
+                self.model.model, self.data, qk, self.frame, LOCAL_WORLD_ALIGNED
+            )
+            placement = self.data.oMf[self.frame]
+            p[k], axis[k] = placement.translation, placement.rotation[:, 2]
+            jac[k], axes[k] = j6[:3], j6[3:].T
+        return p, jac, axes, axis
+
+    def evaluate(self, q: NDArray) -> TipKinematics:
+        """All derivatives for a batch of configurations (N, q)."""
+        p, jac, axes, o = self.first_order(np.asarray(q, dtype=float))
+        hessian = _raise_order(axes, jac, 2)
+        third = _raise_order(axes, hessian, 3)
+        o_jac = np.cross(axes, o[:, None, :]).transpose(0, 2, 1)
+        o_hess = _raise_order(axes, o_jac, 2)
+        return TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)

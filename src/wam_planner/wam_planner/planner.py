@@ -1,0 +1,168 @@
+"""The two-step planner of §2.4 for the WAM: Newton's method on P2.6, then A2.3.
+
+Builds problem Pr2.6 (Eqs. 2.5.5–2.5.9, or a plane surface, or no surface) from the WAM
+model, solves it (:func:`wam_planner.newton.solve`) from joint-space straight-line knots moved
+onto the surface, interpolates (:mod:`wam_planner.interpolation`) and, if the samples exceed
+the joint velocity limits, stretches time linearly (:mod:`wam_planner.time_scaling`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wam_description.model import WamModel
+from wam_planner.constraints import box_bounds
+from wam_planner.interpolation import Samples, interpolate
+from wam_planner.kinematics import WamKinematics
+from wam_planner.lagrangians import SquaredNorm
+from wam_planner.newton import NewtonSettings, Solution, linear_guess, solve
+from wam_planner.problem import VariationalProblem
+from wam_planner.projection import nearest_on_surface
+from wam_planner.surfaces import Plane, Sphere
+from wam_planner.time_scaling import scale_time, velocity_scale
+from wam_planner.wam_costs import EndEffectorSpeed, NormalAlignment, SurfaceConstraint
+
+
+class VelocityLimitError(ValueError):
+    """The velocity limits need time scaling, which non-zero end velocities forbid."""
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Weights of Eq. 2.5.8: cos(π − θ), α ‖ṗ‖², β ‖q̇‖², γ ‖q̈‖²."""
+
+    alignment: float = 1.0
+    ee_speed: float = 0.5
+    joint_speed: float = 2.5e-4
+    joint_acceleration: float = 5e-7
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    start: NDArray
+    goal: NDArray
+    start_velocity: NDArray
+    goal_velocity: NDArray
+    duration: float
+    surface: Plane | Sphere | None
+    weights: Weights
+    enforce_joint_limits: bool = True
+    partitions: int = 64
+    sample_period: float = 1e-3
+
+
+@dataclass(frozen=True)
+class PlannerSettings:
+    newton: NewtonSettings = field(default_factory=NewtonSettings)
+    interpolation_tolerance: float = 1e-9  # m, Eq. 2.4.10 stopping distance
+    interpolation_iterations: int = 20
+    limit_margin: float = 1e-6  # rad, the initial guess stays this far inside the limits
+    velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
+
+
+@dataclass
+class Plan:
+    solution: Solution
+    samples: Samples
+    time_scale: float
+    solve_time: float
+
+
+class Planner:
+    """Plans for one :class:`WamModel` (holds its kinematics workspace: one per thread)."""
+
+    def __init__(self, model: WamModel, settings: PlannerSettings = PlannerSettings()) -> None:
+        self.model, self.settings = model, settings
+        self.kinematics = WamKinematics(model)
+
+    def problem(self, request: PlanRequest) -> VariationalProblem:
+        """Pr2.6: Eq. 2.5.8 with the surface constraint and, if asked, joint limits (2.5.5)."""
+        w = request.weights
+        velocity_terms = [EndEffectorSpeed(self.kinematics, w.ee_speed), SquaredNorm(w.joint_speed)]
+        acceleration_terms = [SquaredNorm(w.joint_acceleration)]
+        equalities = []
+        if request.surface is not None:
+            equalities.append(SurfaceConstraint(self.kinematics, request.surface))
+            acceleration_terms.insert(
+                0, NormalAlignment(self.kinematics, request.surface, w.alignment)
+            )
+        inequalities = (
+            box_bounds(self.model.lower, self.model.upper) if request.enforce_joint_limits else []
+        )
+        return VariationalProblem(
+            0.0,
+            request.duration,
+            request.start,
+            request.goal,
+            request.start_velocity,
+            request.goal_velocity,
+            velocity_terms,
+            acceleration_terms,
+            equalities,
+            inequalities,
+        )
+
+    def project(self, q: NDArray, surface: Plane | Sphere) -> NDArray:
+        """The nearest configuration on ``surface`` inside the joint limits."""
+        margin = self.settings.limit_margin
+        return nearest_on_surface(
+            SurfaceConstraint(self.kinematics, surface),
+            q,
+            self.model.lower + margin,
+            self.model.upper - margin,
+        )
+
+    def initial_guess(self, problem: VariationalProblem, surface: Plane | Sphere | None):
+        """Straight joint-space knots, each moved to the nearest on-surface configuration."""
+        line = linear_guess(problem)
+        if surface is None:
+            return line
+        return lambda t: np.array([self.project(q, surface) for q in line(t)])
+
+    def plan(self, request: PlanRequest) -> Plan:
+        started = time.perf_counter()
+        problem = self.problem(request)
+        solution = solve(
+            problem,
+            request.partitions,
+            self.settings.newton,
+            self.initial_guess(problem, request.surface),
+        )
+        solve_time = time.perf_counter() - started
+        samples = self._sample(request, solution, request.duration)
+        limits = self.settings.velocity_limit_fraction * self.model.velocity_limit
+        scale = velocity_scale(samples.velocities, limits)
+        if scale > 1.0:
+            if np.any(request.start_velocity) or np.any(request.goal_velocity):
+                raise VelocityLimitError(
+                    f"joint velocities exceed the limits by a factor {scale:.3g}; time scaling "
+                    "would change the non-zero start/goal velocities: lengthen the duration"
+                )
+            scaled = self._sample(request, solution, scale * request.duration)
+            times, qd, qdd = scale_time(
+                scaled.times / scale, scaled.velocities, scaled.accelerations, scale
+            )
+            samples = scaled._replace(times=times, velocities=qd, accelerations=qdd)
+        return Plan(solution, samples, scale, solve_time)
+
+    def _sample(self, request: PlanRequest, solution: Solution, duration: float) -> Samples:
+        """A2.3 samples at the request's period over ``duration``, in the solution's time."""
+        count = int(np.floor(duration / request.sample_period + 1e-9)) + 1
+        t = np.minimum(np.arange(count) * request.sample_period, duration)
+        if t[-1] < duration:
+            t = np.append(t, duration)
+        return interpolate(
+            self.kinematics,
+            request.surface,
+            solution.times,
+            solution.knots,
+            request.start_velocity,
+            request.goal_velocity,
+            t * request.duration / duration,
+            self.settings.interpolation_tolerance,
+            self.settings.interpolation_iterations,
+        )
