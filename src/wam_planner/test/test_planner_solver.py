@@ -47,10 +47,16 @@ def test_example_2_2_converges_quadratically_on_the_sphere() -> None:
     solution = example_2_2.solve_sphere()
     assert solution.residual <= 1e-8
     np.testing.assert_allclose(np.linalg.norm(solution.knots, axis=1), 1.0, atol=1e-10)
-    for n in {r.partitions for r in solution.log}:
-        residuals = [r.residual for r in solution.log if r.partitions == n]
-        pairs = [(a, b) for a, b in itertools.pairwise(residuals) if a < 1.0 and b > 1e-9]
-        assert pairs and all(b <= 10.0 * a**2 for a, b in pairs)  # quadratic convergence
+    assert_quadratic(solution.log)
+
+
+def assert_quadratic(log) -> None:
+    """Within each n, the last Newton iterations satisfy ‖r⁺‖ ≤ 10 ‖r‖² (quadratic)."""
+    pairs = []
+    for n in {r.partitions for r in log}:
+        residuals = [r.residual for r in log if r.partitions == n and r.barrier == log[-1].barrier]
+        pairs += [(a, b) for a, b in itertools.pairwise(residuals) if a < 1.0 and b > 1e-11]
+    assert len(pairs) >= 2 and all(b <= 10.0 * a**2 for a, b in pairs)
 
 
 def _random_problem(rng: np.random.Generator) -> VariationalProblem:
@@ -125,27 +131,26 @@ def _bounded_cubic(upper: float) -> VariationalProblem:
     )
 
 
-def test_barrier_solution_matches_slsqp_with_an_active_bound() -> None:
+def test_barrier_solution_matches_bounded_least_squares_with_an_active_bound() -> None:
     problem = _bounded_cubic(10.05)
     solution = solve(problem, 32, initial_guess=lambda t: 5.0 * t[:, None])
     y = solution.knots[:, 0]
-    assert np.all(y < 10.05) and np.max(y) > 10.04  # the unconstrained maximum is 10.19
+    assert solution.residual <= 1e-8
+    assert np.all(y < 10.05) and np.max(y) > 10.049  # the unconstrained maximum is 10.19
+    # J′ is the quadratic ½ xᵀHx + gᵀx + J′(0): the reference is the exact bounded least
+    # squares min ½‖Lᵀx + L⁻¹g‖² (H = LLᵀ) by scipy's active-set solver.
     disc = Discretization(problem, 32)
-
-    def cost(x):
-        ev = disc.evaluate(x)
-        return ev.cost, ev.gradient
-
-    reference = scipy.optimize.minimize(
-        cost,
-        y[1:-1] - 0.01,
-        jac=True,
-        method="SLSQP",
-        bounds=[(None, 10.05)] * 31,
-        options={"ftol": 1e-14, "maxiter": 500},
+    at_zero = disc.evaluate(np.zeros(31))
+    factor = np.linalg.cholesky(at_zero.hessian.toarray())
+    reference = scipy.optimize.lsq_linear(
+        factor.T,
+        -np.linalg.solve(factor, at_zero.gradient),
+        bounds=(-np.inf, 10.05),
+        method="bvls",
+        tol=1e-14,
     )
     assert reference.success
-    assert solution.cost == pytest.approx(reference.fun, rel=1e-6)
+    assert solution.cost == pytest.approx(disc.evaluate(reference.x).cost, rel=1e-6)
 
 
 def test_infeasible_initial_guess_is_reported() -> None:

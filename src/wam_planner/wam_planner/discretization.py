@@ -161,8 +161,8 @@ class Discretization:
             cost,
             gradient,
             hessian.tocsr(),
-            _knot_constraints(self.problem.equalities, interior),
-            _knot_constraints(self.problem.inequalities, interior),
+            knot_constraints(self.problem.equalities, interior),
+            knot_constraints(self.problem.inequalities, interior),
         )
 
     def cost(self, knots: NDArray) -> float:
@@ -174,7 +174,7 @@ def _evaluate_terms(terms: list[LagrangianTerm], t: NDArray, y: NDArray, z: NDAr
     return sum_derivatives([term(t, y, z) for term in terms])
 
 
-def _knot_constraints(constraints: list[Constraint], y: NDArray) -> KnotConstraints:
+def knot_constraints(constraints: list[Constraint], y: NDArray) -> KnotConstraints:
     count, p = y.shape
     if not constraints:
         return KnotConstraints(

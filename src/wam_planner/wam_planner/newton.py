@@ -1,19 +1,27 @@
 """Newton's method on the stationarity system of P2.6 (A2.1/A2.2) with the barrier of Eq. 2.4.7.
 
-The unknowns Q are the interior knots and one multiplier per equality constraint per interior
-knot (Eq. 2.4.5). Newton solves ∇J̃′(Q) = 0 for
+The unknowns Q are the interior knots, one multiplier μ per equality constraint per interior
+knot (Eq. 2.4.5) and, with inequalities, one multiplier λ > 0 per inequality per knot.
+Newton solves F(Q) = 0 for
 
-    J̃′ = J′(y) + h Σₖ Σᵢ μᵢₖ Cᵢ(yₖ) − τ h Σₖ Σⱼ log(−C′ⱼ(yₖ)),
+    F = [∇ᵧJ′ + h Σᵢ μᵢₖ ∇Cᵢ(yₖ) + h Σⱼ λⱼₖ ∇C′ⱼ(yₖ);  h Cᵢ(yₖ);  h (λⱼₖ sⱼₖ − τ)],
 
-i.e. Eq. 2.3.26 plus the interior-point barrier of Eq. 2.4.7 with barrier parameter τ,
-decreased geometrically from a strictly feasible start. The Hessian is assembled with the
-unknowns ordered knot by knot (y_k, μ_k), which makes the KKT matrix banded with a bandwidth
-independent of n; it is solved by banded LU (LAPACK gbsv), so one iteration costs O(n).
+sⱼₖ = −C′ⱼ(yₖ) > 0. Its first block is ∇J̃′ of Eq. 2.3.26 with the multiplier terms of
+Eq. 2.3.29; eliminating λ = τ/s gives exactly the gradient of the log-barrier objective of
+Eq. 2.4.7, J′ − τ h Σ log(−C′). Keeping λ as an unknown (the primal–dual form of that
+barrier) avoids evaluating τ/s near an active bound, where s has few correct digits, so the
+residual ‖F‖ can reach the tolerance. τ decreases geometrically from a strictly feasible
+start. Ordered knot by knot (yₖ, μₖ, λₖ), the Jacobian of F is banded with a bandwidth
+independent of n and is solved by banded LU (LAPACK gbsv): one iteration costs O(n).
 
-J̃′ is a saddle in μ, so the step length δ of Eq. 2.4.6 is found by backtracking on the merit
-½‖∇J̃′‖², for which the Newton direction is a descent direction (directional derivative
-−‖∇J̃′‖²); trial points outside the barrier's domain are rejected. The outer loop (A2.2)
-doubles n and initialises the new knots and multipliers as the mean of their neighbours.
+Globalisation (the thesis' Newton is local, appendix A): J̃′ is a saddle in μ, so steps are
+judged by the ℓ₁ merit J′ − τ h Σ log s + ρ h Σ|Cᵢ| on the primal unknowns. Where the Newton
+step is not a descent direction of it, δ I is added to the y block (inertia-free
+regularisation, :func:`_regularised_step`); trial points are moved back onto Cᵢ = 0
+(:meth:`_KKT.restore`) and limited by the fraction to the boundary. Close to a minimiser δ = 0
+and full steps are accepted, so the last iterations are Newton's and converge quadratically.
+The outer loop (A2.2) doubles n and initialises the new knots and multipliers as the mean of
+their neighbours. The solver returns only when ‖F‖ ≤ tolerance; otherwise it raises.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from wam_planner.discretization import Discretization, Evaluation
+from wam_planner.discretization import Discretization, Evaluation, knot_constraints
 from wam_planner.problem import VariationalProblem
 
 
@@ -39,25 +47,32 @@ class InfeasibleGuessError(ValueError):
 
 @dataclass(frozen=True)
 class NewtonSettings:
-    """Tolerances and budgets of A2.2 and the barrier schedule."""
+    """Tolerances and budgets of A2.2, the barrier schedule and the globalisation."""
 
-    tolerance: float = 1e-8  # on ‖∇J̃′‖
-    max_iterations: int = 50  # per Newton solve (one n, one τ)
+    tolerance: float = 1e-8  # on ‖F‖ (‖∇J̃′‖ with the multiplier terms) at the final n and τ
+    max_iterations: int = 60  # per Newton solve (one n, one τ)
     initial_partitions: int = 8  # the small n of A2.2 step 1 (upper bound)
     barrier_initial: float = 1e-3
     barrier_final: float = 1e-8
     barrier_decrease: float = 0.1
+    stage_tolerance: float = 1e-4  # on ‖F‖ in the barrier stages before the last
+    inactive_slack: float = 1e-2  # min −C′ above which a refined level skips the τ schedule
     armijo: float = 1e-4
     min_step: float = 1e-10
-    rounding_residual: float = 1e-12  # relative floor of ‖∇J̃′‖ (see _at_rounding_floor)
-    stage_tolerance: float = 1e-4  # on ‖∇J̃′‖ in the barrier stages before the last
-    inactive_slack: float = 1e-2  # min −C′ above which a refined level skips the τ schedule
+    min_shift: float = 1e-8  # first δ > 0, relative to the largest y diagonal entry
+    max_shift: float = 1e4  # largest δ tried, relative to the same
+    shift_increase: float = 10.0
+    curvature: float = 1e-10  # κ of the curvature test, relative to the same
+    penalty_margin: float = 1.5  # ρ ≥ margin × max |μ| in the ℓ₁ merit
+    boundary_fraction: float = 0.99  # of a slack or λ one step may use up
+    restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
+    restoration_tolerance: float = 1e-14
     boundary_tolerance: float = 1e-9
 
 
 @dataclass(frozen=True)
 class IterationRecord:
-    """One Newton iteration: partitions, barrier τ, ‖∇J̃′‖ before the step, step length δ."""
+    """One Newton iteration: n, τ, ‖F‖ before the step, step length, shift δ, J′."""
 
     partitions: int
     barrier: float
@@ -65,15 +80,21 @@ class IterationRecord:
     residual: float
     step: float
     cost: float
+    shift: float = 0.0
 
 
 @dataclass
 class Solution:
-    """The discretized optimum: knots y_k (n+1, p) at ``times``, multipliers μ (n−1, m)."""
+    """The discretized optimum: knots y_k (n+1, p) at ``times``, multipliers μ (n−1, m).
+
+    ``bound_multipliers`` are the λ (n−1, m′) of the inequalities; ``residual`` is ‖F‖ at
+    the returned point, at most the requested tolerance.
+    """
 
     times: NDArray
     knots: NDArray
     multipliers: NDArray
+    bound_multipliers: NDArray
     cost: float
     residual: float
     iterations: int
@@ -113,87 +134,274 @@ def refine(values: NDArray, start: NDArray, end: NDArray) -> NDArray:
     return fine[1:-1]
 
 
+@dataclass
+class Iterate:
+    """Q split into knots x (n−1, p), multipliers μ (n−1, m) and λ (n−1, m′)."""
+
+    x: NDArray
+    mu: NDArray
+    lam: NDArray
+
+
 class _KKT:
-    """Residual ∇J̃′ and its banded Hessian for one discretization and barrier τ."""
+    """The residual F and its banded Jacobian for one discretization and barrier τ."""
 
     def __init__(self, disc: Discretization, barrier: float) -> None:
         self.disc, self.barrier = disc, barrier
         self.p = disc.problem.dimension
         self.m = len(disc.problem.equalities)
-        self.s = self.p + self.m
-        knots = disc.n - 1
-        self.y_index = (np.arange(knots)[:, None] * self.s + np.arange(self.p)).reshape(-1)
-        self.mu_index = (np.arange(knots)[:, None] * self.s + self.p + np.arange(self.m)).reshape(
-            -1
+        self.mi = len(disc.problem.inequalities)
+        self.s = self.p + self.m + self.mi
+        base = np.arange(disc.n - 1)[:, None] * self.s
+        self.y_index = (base + np.arange(self.p)).reshape(-1)
+        self.mu_index = (base + self.p + np.arange(self.m)).reshape(-1)
+        self.lam_index = (base + self.p + self.m + np.arange(self.mi)).reshape(-1)
+
+    def split(self, v: NDArray) -> Iterate:
+        count = self.disc.n - 1
+        return Iterate(
+            v[self.y_index].reshape(count, self.p),
+            v[self.mu_index].reshape(count, self.m),
+            v[self.lam_index].reshape(count, self.mi),
         )
 
-    def split(self, v: NDArray) -> tuple[NDArray, NDArray]:
-        return v[self.y_index], v[self.mu_index].reshape(self.disc.n - 1, self.m)
-
-    def join(self, x: NDArray, mu: NDArray) -> NDArray:
-        v = np.empty(x.size + mu.size)
-        v[self.y_index], v[self.mu_index] = x, mu.reshape(-1)
+    def join(self, q: Iterate) -> NDArray:
+        v = np.empty(self.s * (self.disc.n - 1))
+        v[self.y_index], v[self.mu_index], v[self.lam_index] = (
+            q.x.reshape(-1),
+            q.mu.reshape(-1),
+            q.lam.reshape(-1),
+        )
         return v
 
-    def feasible(self, v: NDArray) -> bool:
-        if not self.disc.problem.inequalities:
-            return True
-        x, _ = self.split(v)
-        return bool(np.all(self.disc.evaluate(x).inequalities.value < 0.0))
-
     def residual(self, v: NDArray) -> tuple[NDArray, Evaluation | None]:
-        """∇J̃′ at v, or ``None`` evaluation where the barrier is +∞."""
-        x, mu = self.split(v)
-        ev = self.disc.evaluate(x)
-        ineq = ev.inequalities
-        if ineq.value.size and np.any(ineq.value >= 0.0):
+        """F at v, or ``None`` evaluation outside the barrier's domain (s ≤ 0 or λ ≤ 0)."""
+        q = self.split(v)
+        ev = self.disc.evaluate(q.x.reshape(-1))
+        slack = -ev.inequalities.value
+        if slack.size and (np.any(slack <= 0.0) or np.any(q.lam <= 0.0)):
             return np.full(v.size, np.inf), None
         h = self.disc.h
-        gy = ev.gradient.reshape(-1, self.p) + h * np.einsum(
-            "km,kmp->kp", mu, ev.equalities.gradient
-        )
-        if ineq.value.size:
-            gy -= self.barrier * h * np.einsum("kj,kjp->kp", 1.0 / ineq.value, ineq.gradient)
-        return self.join(gy.reshape(-1), h * ev.equalities.value), ev
+        gy = ev.gradient.reshape(-1, self.p)
+        gy = gy + h * np.einsum("km,kmp->kp", q.mu, ev.equalities.gradient)
+        gy += h * np.einsum("kj,kjp->kp", q.lam, ev.inequalities.gradient)
+        complementarity = h * (q.lam * slack - self.barrier)
+        return self.join(Iterate(gy, h * ev.equalities.value, complementarity)), ev
 
-    def solve(self, v: NDArray, ev: Evaluation, rhs: NDArray) -> tuple[NDArray, float]:
-        """Solve (Hessian of J̃′) d = rhs by banded LU; also return the largest |entry|."""
+    def banded(self, v: NDArray, ev: Evaluation) -> tuple[NDArray, int]:
+        """The Jacobian of F in LAPACK band storage, and its half bandwidth."""
         rows, cols, data = self._entries(v, ev)
         bw = int(np.max(np.abs(rows - cols)))
         banded = np.zeros((2 * bw + 1, v.size))
         np.add.at(banded, (bw + rows - cols, cols), data)
-        step = scipy.linalg.solve_banded((bw, bw), banded, rhs, check_finite=False)
-        return step, float(np.max(np.abs(banded)))
+        return banded, bw
+
+    def solve(self, banded: NDArray, bw: int, rhs: NDArray, shift: float) -> NDArray:
+        """Solve (Jacobian of F + δ I on the y block) d = rhs by banded LU (stays banded)."""
+        shifted = banded.copy()
+        shifted[bw, self.y_index] += shift
+        return scipy.linalg.solve_banded((bw, bw), shifted, rhs, check_finite=False)
+
+    def curvature(self, banded: NDArray, bw: int, ev: Evaluation, v: NDArray, d: NDArray):
+        """d_yᵀ W d_y with W the y block of the barrier Hessian (λ eliminated: + h λ/s ∇C′∇C′ᵀ)."""
+        dy = np.zeros_like(d)
+        dy[self.y_index] = d[self.y_index]
+        value = float(dy @ _band_product(banded, bw, dy))
+        if self.mi:
+            slope = np.einsum("kjp,kp->kj", ev.inequalities.gradient, self.split(d).x)
+            lam = self.split(v).lam
+            value += self.disc.h * float(np.sum(lam / -ev.inequalities.value * slope**2))
+        return value
+
+    def objective(self, ev: Evaluation) -> float:
+        """J′ plus the barrier term of Eq. 2.4.7 (the primal objective of the merit)."""
+        value = ev.cost
+        if self.mi:
+            value -= self.barrier * self.disc.h * float(np.sum(np.log(-ev.inequalities.value)))
+        return value
+
+    def objective_gradient(self, ev: Evaluation) -> NDArray:
+        """∇ᵧ(J′ − τ h Σ log s)."""
+        gradient = ev.gradient.reshape(-1, self.p)
+        if self.mi:
+            inv = 1.0 / ev.inequalities.value
+            gradient = gradient - self.barrier * self.disc.h * np.einsum(
+                "kj,kjp->kp", inv, ev.inequalities.gradient
+            )
+        return gradient.reshape(-1)
+
+    def violation(self, ev: Evaluation) -> float:
+        """h Σₖ Σᵢ |Cᵢ(yₖ)|, the ℓ₁ constraint violation of the merit."""
+        return self.disc.h * float(np.sum(np.abs(ev.equalities.value)))
+
+    def boundary_fraction(self, v: NDArray, ev: Evaluation, d: NDArray, fraction: float) -> float:
+        """Largest length ≤ 1 that uses up at most ``fraction`` of every λ and linearised s."""
+        if not self.mi:
+            return 1.0
+        step = self.split(d)
+        decrease = np.concatenate(
+            [
+                np.einsum("kjp,kp->kj", ev.inequalities.gradient, step.x).reshape(-1),
+                -step.lam.reshape(-1),
+            ]
+        )
+        room = np.concatenate([-ev.inequalities.value.reshape(-1), self.split(v).lam.reshape(-1)])
+        moving = decrease > 0.0
+        if not np.any(moving):
+            return 1.0
+        return min(1.0, float(np.min(fraction * room[moving] / decrease[moving])))
+
+    def restore(self, v: NDArray, settings: NewtonSettings) -> NDArray:
+        """v with each knot moved back onto Cᵢ(yₖ) = 0 by minimal-norm Gauss–Newton steps.
+
+        yₖ ← yₖ − Gₖᵀ(GₖGₖᵀ)⁻¹Cₖ(yₖ), Gₖ = ∂C/∂y at yₖ: a second-order correction for the
+        curvature of the constraints, so that a step along their tangent is not rejected by
+        the ℓ₁ merit. Knots where it does not reduce |C|, or would leave the inequalities,
+        keep their value.
+        """
+        if not self.m:
+            return v
+        q = self.split(v)
+        y = q.x
+        problem = self.disc.problem
+        for _ in range(settings.restoration_iterations):
+            value, gradient, _ = knot_constraints(problem.equalities, y)
+            if float(np.max(np.abs(value))) <= settings.restoration_tolerance:
+                break
+            gram = np.einsum("kip,kjp->kij", gradient, gradient)
+            correction = np.einsum(
+                "kip,ki->kp", gradient, np.linalg.solve(gram, value[..., None])[..., 0]
+            )
+            candidate = y - correction
+            better = np.max(np.abs(knot_constraints(problem.equalities, candidate).value), 1) < (
+                np.max(np.abs(value), axis=1)
+            )
+            better &= np.all(knot_constraints(problem.inequalities, candidate).value < 0.0, 1)
+            if not np.any(better):
+                break
+            y = np.where(better[:, None], candidate, y)
+        return self.join(Iterate(y, q.mu, q.lam))
 
     def _entries(self, v: NDArray, ev: Evaluation) -> tuple[NDArray, NDArray, NDArray]:
-        _, mu = self.split(v)
-        h, p, s = self.disc.h, self.p, self.s
+        q = self.split(v)
+        h, p, m, s = self.disc.h, self.p, self.m, self.s
         coo = ev.hessian.tocoo()
         rows = [coo.row // p * s + coo.row % p]
         cols = [coo.col // p * s + coo.col % p]
         data = [coo.data]
-        knot = np.zeros((mu.shape[0], s, s))
-        eq = ev.equalities
-        knot[:, :p, :p] = h * np.einsum("km,kmpq->kpq", mu, eq.hessian)
-        knot[:, p:, :p] = h * eq.gradient
-        knot[:, :p, p:] = h * np.swapaxes(eq.gradient, 1, 2)
-        ineq = ev.inequalities
-        if ineq.value.size:
-            inv = 1.0 / ineq.value
-            knot[:, :p, :p] += (
-                self.barrier
-                * h
-                * (
-                    np.einsum("kj,kjp,kjq->kpq", inv**2, ineq.gradient, ineq.gradient)
-                    - np.einsum("kj,kjpq->kpq", inv, ineq.hessian)
-                )
-            )
-        base = np.arange(mu.shape[0])[:, None, None] * s
+        knot = np.zeros((q.x.shape[0], s, s))
+        eq, ineq = ev.equalities, ev.inequalities
+        knot[:, :p, :p] = h * (
+            np.einsum("km,kmpq->kpq", q.mu, eq.hessian)
+            + np.einsum("kj,kjpq->kpq", q.lam, ineq.hessian)
+        )
+        knot[:, p : p + m, :p] = h * eq.gradient
+        knot[:, :p, p : p + m] = h * np.swapaxes(eq.gradient, 1, 2)
+        knot[:, :p, p + m :] = h * np.swapaxes(ineq.gradient, 1, 2)
+        knot[:, p + m :, :p] = -h * q.lam[:, :, None] * ineq.gradient
+        diagonal = np.arange(p + m, s)
+        knot[:, diagonal, diagonal] = -h * ineq.value
+        base = np.arange(q.x.shape[0])[:, None, None] * s
         local = np.arange(s)
         rows.append((base + local[None, :, None] + 0 * local[None, None, :]).reshape(-1))
         cols.append((base + local[None, None, :] + 0 * local[None, :, None]).reshape(-1))
         data.append(knot.reshape(-1))
         return np.concatenate(rows), np.concatenate(cols), np.concatenate(data)
+
+
+def _band_product(banded: NDArray, bw: int, x: NDArray) -> NDArray:
+    """A x for A in LAPACK band storage (banded[bw + i − j, j] = A[i, j])."""
+    out = np.zeros_like(x)
+    size = x.size
+    for offset in range(-bw, bw + 1):
+        row = banded[bw + offset]
+        if offset >= 0:
+            out[offset:] += row[: size - offset] * x[: size - offset]
+        else:
+            out[:offset] += row[-offset:] * x[-offset:]
+    return out
+
+
+@dataclass
+class _Step:
+    """A regularised Newton direction d for shift δ, and the merit slope along it."""
+
+    direction: NDArray
+    shift: float
+    slope: float
+    penalty: float
+
+
+def _regularised_step(
+    kkt: _KKT,
+    v: NDArray,
+    r: NDArray,
+    ev: Evaluation,
+    penalty: float,
+    rejected: float | None,
+    settings: NewtonSettings,
+) -> _Step:
+    """The Newton direction with δ I added to the y block, δ raised until the step fits.
+
+    Inertia-free test (after Wächter & Biegler 2006 §3.1 and Chiang & Zavala 2016): δ is
+    accepted when the primal step d_y has positive curvature, d_yᵀ(W + δI)d_y ≥ κ σ ‖d_y‖²
+    (W the y block of the barrier Hessian, σ its largest diagonal entry), and is a descent
+    direction of the ℓ₁ merit with ρ above the new multipliers. δ = 0 is tried first (unless
+    a shift ``rejected`` by the line search is to be exceeded), so close to a minimiser the
+    step is the pure Newton step. δ I keeps the band.
+    """
+    banded, bw = kkt.banded(v, ev)
+    scale = max(1.0, float(np.max(np.abs(banded[bw, kkt.y_index]))))
+    gradient = kkt.objective_gradient(ev)
+    violation = kkt.violation(ev)
+    shift = 0.0 if rejected is None else _next_shift(rejected, scale, settings)
+    while shift <= settings.max_shift * scale:
+        d = kkt.solve(banded, bw, -r, shift)
+        if np.all(np.isfinite(d)):
+            dy = d[kkt.y_index]
+            length = float(dy @ dy)
+            curvature = kkt.curvature(banded, bw, ev, v, d) + shift * length
+            mu_new = kkt.split(v + d).mu
+            rho = max(penalty, settings.penalty_margin * float(np.max(np.abs(mu_new), initial=0.0)))
+            slope = float(gradient @ dy) - rho * violation
+            if curvature >= settings.curvature * scale * length and slope < 0.0:
+                return _Step(d, shift, slope, rho)
+        shift = _next_shift(shift, scale, settings)
+    raise ConvergenceError(
+        f"no descent direction at n={kkt.disc.n}, barrier {kkt.barrier:.1e} with the Hessian "
+        f"shifted by up to {settings.max_shift * scale:.1e}: residual ‖∇J̃′‖ = "
+        f"{float(np.linalg.norm(r)):.3e}"
+    )
+
+
+def _next_shift(shift: float, scale: float, settings: NewtonSettings) -> float:
+    return max(settings.min_shift * scale, settings.shift_increase * shift)
+
+
+def _line_search(
+    kkt: _KKT, v: NDArray, r: NDArray, ev: Evaluation, step: _Step, settings: NewtonSettings
+) -> tuple[NDArray, float, NDArray, Evaluation] | None:
+    """Backtracking on the ℓ₁ merit at restored points (:meth:`_KKT.restore`).
+
+    The first trial length respects the fraction to the boundary. A pure Newton step (δ = 0)
+    may also pass by reducing ‖F‖, which avoids the Maratos effect of the ℓ₁ merit near the
+    solution. Returns (point, length, F, evaluation), or ``None`` below ``min_step``.
+    """
+    merit = kkt.objective(ev) + step.penalty * kkt.violation(ev)
+    norm = float(np.linalg.norm(r))
+    length = kkt.boundary_fraction(v, ev, step.direction, settings.boundary_fraction)
+    while length >= settings.min_step:
+        point = kkt.restore(v + length * step.direction, settings)
+        r_trial, ev_trial = kkt.residual(point)
+        if ev_trial is not None:
+            trial = kkt.objective(ev_trial) + step.penalty * kkt.violation(ev_trial)
+            if trial <= merit + settings.armijo * length * step.slope or (
+                step.shift == 0.0
+                and float(np.linalg.norm(r_trial)) <= (1.0 - settings.armijo * length) * norm
+            ):
+                return point, length, r_trial, ev_trial
+        length *= 0.5
+    return None
 
 
 def newton_solve(
@@ -203,15 +411,17 @@ def newton_solve(
     log: list[IterationRecord],
     tolerance: float,
 ) -> tuple[NDArray, float]:
-    """Inner loop of A2.2 (Eq. 2.4.6) until ‖∇J̃′‖ ≤ tolerance; returns (Q, ‖∇J̃′‖).
+    """Inner loop of A2.2 (Eq. 2.4.6) until ‖F‖ ≤ tolerance; returns (Q, ‖F‖).
 
-    Also stops when no step reduces the merit and ‖∇J̃′‖ is at its floating-point floor
-    (:func:`_at_rounding_floor`), which for badly scaled systems (large J′, small h, or a
-    nearly active barrier) can lie above ``tolerance``; the returned norm says where.
+    Each iteration solves the regularised Newton system (:func:`_regularised_step`) and
+    backtracks (:func:`_line_search`); where no step length passes, δ is raised and the
+    direction recomputed. Raises :class:`ConvergenceError` when the budget is exhausted.
     """
+    v = kkt.restore(v, settings)
     r, ev = kkt.residual(v)
     if ev is None:
         raise InfeasibleGuessError("the iterate left the barrier's domain")
+    penalty = 0.0
     for iteration in range(settings.max_iterations + 1):
         norm = float(np.linalg.norm(r))
         if norm <= tolerance:
@@ -219,37 +429,21 @@ def newton_solve(
             return v, norm
         if iteration == settings.max_iterations:
             break
-        d, scale = kkt.solve(v, ev, -r)
-        step, merit = 1.0, 0.5 * norm**2
-        while True:
-            trial = v + step * d
-            r_trial, ev_trial = kkt.residual(trial)
-            if ev_trial is not None and 0.5 * float(r_trial @ r_trial) <= merit * (
-                1.0 - 2.0 * settings.armijo * step
-            ):
-                break
-            step *= 0.5
-            if step < settings.min_step:
-                if _at_rounding_floor(norm, v, scale, settings):
-                    log.append(
-                        IterationRecord(kkt.disc.n, kkt.barrier, iteration, norm, 0.0, ev.cost)
-                    )
-                    return v, norm
-                raise ConvergenceError(
-                    f"line search failed at n={kkt.disc.n}, barrier {kkt.barrier:.1e}: "
-                    f"residual ‖∇J̃′‖ = {norm:.3e} after {iteration} iterations"
-                )
-        log.append(IterationRecord(kkt.disc.n, kkt.barrier, iteration, norm, step, ev.cost))
-        v, r, ev = trial, r_trial, ev_trial
+        step = _regularised_step(kkt, v, r, ev, penalty, None, settings)
+        accepted = _line_search(kkt, v, r, ev, step, settings)
+        while accepted is None:
+            step = _regularised_step(kkt, v, r, ev, penalty, step.shift, settings)
+            accepted = _line_search(kkt, v, r, ev, step, settings)
+        penalty = step.penalty
+        point, length, r_next, ev_next = accepted
+        log.append(
+            IterationRecord(kkt.disc.n, kkt.barrier, iteration, norm, length, ev.cost, step.shift)
+        )
+        v, r, ev = point, r_next, ev_next
     raise ConvergenceError(
         f"no convergence within {settings.max_iterations} Newton iterations at n={kkt.disc.n}: "
         f"residual ‖∇J̃′‖ = {float(np.linalg.norm(r)):.3e} > tolerance {tolerance:.1e}"
     )
-
-
-def _at_rounding_floor(norm: float, v: NDArray, scale: float, settings: NewtonSettings) -> bool:
-    """‖∇J̃′‖ is at its floating-point floor: ≤ ``rounding_residual`` ‖K‖ₘₐₓ (1 + ‖Q‖∞)."""
-    return norm <= settings.rounding_residual * scale * (1.0 + float(np.max(np.abs(v))))
 
 
 def _barrier_schedule(settings: NewtonSettings, start: float) -> list[float]:
@@ -266,8 +460,30 @@ def _barrier_start(
     """τ₀: the full schedule on the first level or near active bounds, else the final τ."""
     if first:
         return settings.barrier_initial
-    slack = min(float(np.min(-c(x).value)) for c in problem.inequalities)
+    slack = float(np.min(-knot_constraints(problem.inequalities, x).value))
     return settings.barrier_final if slack > settings.inactive_slack else settings.barrier_initial
+
+
+def _initial_iterate(
+    problem: VariationalProblem, disc: Discretization, guess: Callable, barrier: float
+) -> Iterate:
+    """Knots from the guess (strictly feasible), μ = 0, λ = τ/s (complementarity holds)."""
+    n = disc.n
+    x = np.asarray(guess(disc.times[1:-1]), dtype=float).reshape(n - 1, -1)
+    _check_strictly_feasible(problem, x)
+    slack = -knot_constraints(problem.inequalities, x).value
+    return Iterate(x, np.zeros((n - 1, len(problem.equalities))), barrier / slack)
+
+
+def _refined_iterate(problem: VariationalProblem, q: Iterate) -> Iterate:
+    """A2.2 step 3: new knots and multipliers as the means of their neighbours."""
+
+    def means(values: NDArray) -> NDArray:
+        if not values.shape[1]:
+            return np.zeros((2 * values.shape[0] + 1, 0))
+        return refine(values, values[:1], values[-1:])
+
+    return Iterate(refine(q.x, problem.y0, problem.yn), means(q.mu), means(q.lam))
 
 
 def solve(
@@ -286,32 +502,33 @@ def solve(
     problem.check_boundary(settings.boundary_tolerance)
     guess = initial_guess or linear_guess(problem)
     log: list[IterationRecord] = []
-    v = mu = None
-    x = None
-    residual = np.inf
     for level, n in enumerate(partition_schedule(partitions, settings.initial_partitions)):
         disc = Discretization(problem, n)
-        m = len(problem.equalities)
         if level == 0:
-            x = np.asarray(guess(disc.times[1:-1]), dtype=float).reshape(n - 1, -1)
-            mu = np.zeros((n - 1, m))
-            _check_strictly_feasible(problem, x)
+            q = _initial_iterate(problem, disc, guess, settings.barrier_initial)
         else:
-            x = refine(x, problem.y0, problem.yn)
-            mu = refine(mu, mu[:1], mu[-1:]) if m else np.zeros((n - 1, 0))
+            q = _refined_iterate(problem, q)
         schedule = [0.0]
         if problem.inequalities:
-            schedule = _barrier_schedule(settings, _barrier_start(problem, x, settings, level == 0))
+            schedule = _barrier_schedule(
+                settings, _barrier_start(problem, q.x, settings, level == 0)
+            )
         for stage, barrier in enumerate(schedule):
             kkt = _KKT(disc, barrier)
             last = stage == len(schedule) - 1
             tolerance = settings.tolerance if last else settings.stage_tolerance
-            v, residual = newton_solve(kkt, kkt.join(x.reshape(-1), mu), settings, log, tolerance)
-            x, mu = kkt.split(v)
-            x = x.reshape(n - 1, -1)
-    knots = disc.knots(x.reshape(-1))
+            v, residual = newton_solve(kkt, kkt.join(q), settings, log, tolerance)
+            q = kkt.split(v)
+    knots = disc.knots(q.x.reshape(-1))
     return Solution(
-        disc.times, knots, mu, disc.cost(knots), residual, sum(r.step > 0 for r in log), log
+        disc.times,
+        knots,
+        q.mu,
+        q.lam,
+        disc.cost(knots),
+        residual,
+        sum(r.step > 0 for r in log),
+        log,
     )
 
 
@@ -326,11 +543,13 @@ def _check_strictly_feasible(problem: VariationalProblem, x: NDArray) -> None:
 
 
 def format_log(log: list[IterationRecord]) -> str:
-    """The iteration log as a table (n, τ, iteration, ‖∇J̃′‖, δ, J′)."""
-    lines = [f"{'n':>5} {'barrier':>9} {'it':>3} {'|grad J~|':>11} {'step':>8} {'cost':>16}"]
+    """The iteration log as a table (n, τ, iteration, ‖F‖, step length, shift δ, J′)."""
+    lines = [
+        f"{'n':>5} {'barrier':>9} {'it':>3} {'|grad J~|':>11} {'step':>8} {'shift':>8} {'cost':>16}"
+    ]
     lines += [
         f"{r.partitions:5d} {r.barrier:9.1e} {r.iteration:3d} {r.residual:11.3e} "
-        f"{r.step:8.2g} {r.cost:16.10g}"
+        f"{r.step:8.2g} {r.shift:8.1e} {r.cost:16.10g}"
         for r in log
     ]
     return "\n".join(lines)
