@@ -6,6 +6,7 @@ import pytest
 from wam_description.rejections import InputError
 from wam_sim.contact import make_environment
 from wam_sim.scenarios import Q_PLANE, UP, pressing_currents
+from wam_sim.sensors import probe_inertia
 from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 
 M_PROBE, M_COM = 0.200, np.array([0.0, 0.0, 0.00405])  # Eqs. C.3.2–C.3.5
@@ -130,3 +131,21 @@ def noisy_run(seed: int) -> np.ndarray:
 def test_same_seed_repeats_bit_for_bit_and_other_seed_differs():
     np.testing.assert_array_equal(noisy_run(11), noisy_run(11))
     assert not np.array_equal(noisy_run(11), noisy_run(12))
+
+
+def test_jr3_force_balances_the_probe_momentum_while_swinging():
+    """Newton for the probe: reading = m g − m p̈_com (world axes), p̈ by differences."""
+    sim = Simulator()
+    sim.reset([0.3, 0.4, -0.5, 1.2], [0.5, -0.8, 1.0, 1.5])
+    com = np.array(probe_inertia("pawn").lever)
+    positions, readings = [], []
+    for _ in range(40):
+        q = sim.q
+        R, p = sim.wam.frame_rotation(q, "jr3_sensor"), sim.wam.frame_position(q, "jr3_sensor")
+        positions.append(p + R @ com)
+        readings.append(R @ sim.wrench[:3])
+        sim.step(np.zeros(4))
+    p, h = np.array(positions), sim.config.period
+    p_dd = (p[2:] - 2 * p[1:-1] + p[:-2]) / h**2
+    expected = M_PROBE * (sim.model.gravity.linear - p_dd)
+    np.testing.assert_allclose(np.array(readings)[1:-1], expected, atol=5e-5)

@@ -12,6 +12,7 @@ an optional white-noise torque disturbance (§4.4).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,9 +94,10 @@ class Actuators:
         n = len(self.saturation_current)
         if currents.shape != (n,):
             raise InputError(f"current command needs {n} currents, got {currents.size}")
-        if not np.all(np.isfinite(currents)):
+        peak = float(np.abs(currents).max())
+        if not math.isfinite(peak):
             raise InputError(f"current command has non-finite values: {currents.tolist()}")
-        if np.any(np.abs(currents) > self.command_limit):
+        if peak > self.command_limit:
             raise InputError(
                 f"current command {currents.tolist()} A exceeds the ±{self.command_limit} A "
                 "command range"
@@ -104,7 +106,7 @@ class Actuators:
 
     def applied_currents(self, currents: np.ndarray) -> np.ndarray:
         """Amplifier output: the command clipped to the amplifier current limits."""
-        return np.clip(currents, -self.saturation_current, self.saturation_current)
+        return np.minimum(np.maximum(currents, -self.saturation_current), self.saturation_current)
 
     def joint_torque(self, currents: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Joint torques (N·m) for a validated command at joint angles ``q``."""

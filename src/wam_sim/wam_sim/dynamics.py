@@ -13,7 +13,7 @@ stabilisation of the gap ``φ`` at natural frequency ``ω``, critically damped),
 which is Eq. 4.2.19 with ``α' = −λ`` and the stabilisation added to the drift. Contacts are
 unilateral: among the contacts touching (``φ ≤`` a small tolerance) the active set
 solves the linear complementarity problem ``λ ≥ 0``, ``φ̈* ≥ 0``, ``λᵀ φ̈* = 0`` (``φ̈*`` the
-stabilised gap acceleration ``φ̈ + 2ω φ̇ + ω² φ``), by enumeration (at most two contacts).
+stabilised gap acceleration ``φ̈ + 2ω φ̇ + ω² φ``), in closed form (at most two contacts).
 A contact that touches while approaching gets a plastic impact: the velocity jump
 ``H⁻¹ N_j Λ`` with ``Λ ≥ 0`` that stops it (same complementarity problem on velocities).
 
@@ -29,7 +29,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 import pinocchio as pin
@@ -50,24 +49,26 @@ def model_with_gravity(model: pin.Model, gravity_on: bool) -> pin.Model:
 
 
 def solve_unilateral(A: np.ndarray, c: np.ndarray) -> np.ndarray:
-    """``λ ≥ 0`` with ``w = A λ + c ≥ 0`` and ``λᵀ w = 0`` (an LCP; ``A`` positive definite).
+    """``λ ≥ 0`` with ``w = A λ + c ≥ 0`` and ``λᵀ w = 0`` for one or two contacts.
 
-    One contact in closed form; otherwise enumerates active sets, largest first: for a
-    positive definite ``A`` exactly one is consistent, so this is exact for the WAM's one or
-    two contacts.
+    The linear complementarity problem of unilateral frictionless contacts (``A`` positive
+    definite), solved in closed form by trying the active sets {both}, {first}, {second},
+    {none}: for a positive definite ``A`` exactly one is consistent.
     """
-    m = len(c)
-    if m == 1:
+    if len(c) == 1:
         return np.array([max(-c[0] / A[0, 0], 0.0)])
-    tolerance = -COMPLEMENTARITY_TOLERANCE * (1.0 + np.abs(c))
-    for size in range(m, 0, -1):
-        for subset in combinations(range(m), size):
-            s = list(subset)
-            lam = np.zeros(m)
-            lam[s] = -np.linalg.solve(A[np.ix_(s, s)], c[s])
-            if np.all(lam >= -COMPLEMENTARITY_TOLERANCE) and np.all(A @ lam + c >= tolerance):
-                return np.maximum(lam, 0.0)
-    return np.zeros(m)
+    a, b, d = float(A[0, 0]), float(A[0, 1]), float(A[1, 1])
+    c0, c1 = float(c[0]), float(c[1])
+    tol = COMPLEMENTARITY_TOLERANCE
+    det = a * d - b * b
+    l0, l1 = (b * c1 - d * c0) / det, (b * c0 - a * c1) / det
+    if l0 >= -tol and l1 >= -tol:
+        return np.array([max(l0, 0.0), max(l1, 0.0)])
+    if -c0 / a >= 0.0 and c1 - b * c0 / a >= -tol * (1.0 + abs(c1)):
+        return np.array([-c0 / a, 0.0])
+    if -c1 / d >= 0.0 and c0 - b * c1 / d >= -tol * (1.0 + abs(c0)):
+        return np.array([0.0, -c1 / d])
+    return np.zeros(2)
 
 
 class ContactDynamics:

@@ -9,6 +9,7 @@ forces at ``t_k``); the sensors then show the state at ``t_{k+1}``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -222,7 +223,7 @@ class Simulator:
         currents = self.actuators.validate(currents)
         tau = self.actuators.joint_torque(currents, self.q)
         q1, v1, start, end = self.integrator.step(self.q, self.v, tau)
-        if not (np.all(np.isfinite(q1)) and np.all(np.isfinite(v1))):
+        if not math.isfinite(float(q1 @ q1 + v1 @ v1)):  # any NaN or inf, or an overflow
             raise FloatingPointError(f"integration diverged at cycle {self.cycle}")
         truth = CycleTruth(
             self.cycle,

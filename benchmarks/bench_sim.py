@@ -1,0 +1,113 @@
+"""Benchmark of wam_sim: cost of one control step, and lockstep steps per wall-clock second.
+
+1. Cost of :meth:`Simulator.step` at the default 1 ms period: free motion (pawn, gravity and
+   joint friction on), rigid plane contact (pawn pressing with 10 N) and rigid dual walls
+   (dumbbell); printed in µs and as a share of the period (target < 10 %).
+2. Lockstep rate: ``sim_node`` (lockstep) in one process and a gravity-compensating PD
+   controller (``lockstep_controller.py``) in another exchange counts and currents; the
+   controller reports steps per wall-clock second (target ≥ 1000).
+
+Run after ``scripts/bootstrap`` in ``source scripts/env.sh``: ``python benchmarks/bench_sim.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from wam_sim.scenarios import Q_PLANE, Q_WALLS, plane_under_tip, pressing_currents, walls_at_spheres
+from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM_NODE = ROOT / "install" / "wam_sim" / "lib" / "wam_sim" / "sim_node"
+
+
+def step_cost(sim: Simulator, currents: np.ndarray, steps: int) -> float:
+    """Median over 5 batches of the wall time of one step (s)."""
+    batches = []
+    for _ in range(5):
+        start = time.perf_counter()
+        for _ in range(steps):
+            sim.step(currents)
+        batches.append((time.perf_counter() - start) / steps)
+    return float(np.median(batches))
+
+
+def step_costs(steps: int) -> None:
+    cases = []
+    free = Simulator(SimulatorConfig())
+    free.set_disturbances(Disturbances(joint_friction=True))
+    free.reset(Q_PLANE)
+    cases.append(("free motion (pawn)", free, np.zeros(4)))
+    plane = Simulator(SimulatorConfig())
+    plane.reset(Q_PLANE)
+    plane.set_environment(plane_under_tip())
+    cases.append(
+        ("rigid plane contact (pawn, 10 N)", plane, pressing_currents(plane, [10.0], Q_PLANE))
+    )
+    walls = Simulator(SimulatorConfig(payload="dumbbell"))
+    walls.reset(Q_WALLS)
+    walls.set_environment(walls_at_spheres())
+    cases.append(
+        ("rigid dual walls (dumbbell, 8+3 N)", walls, pressing_currents(walls, [8.0, 3.0], Q_WALLS))
+    )
+    for name, sim, currents in cases:
+        cost = step_cost(sim, currents, steps)
+        share = cost / sim.config.period
+        print(f"step cost {name:36s} {cost * 1e6:7.1f} us  = {share:6.1%} of the period")
+
+
+def stop(process: subprocess.Popen, timeout: float = 10.0) -> None:
+    if process.poll() is None:
+        os.kill(process.pid, signal.SIGINT)
+        try:
+            process.wait(timeout)
+        except subprocess.TimeoutExpired:
+            os.kill(process.pid, signal.SIGKILL)
+            process.wait(5.0)
+
+
+def lockstep_rate(seconds: float) -> None:
+    env = dict(os.environ, ROS_DOMAIN_ID=str(os.getpid() % 100 + 101))
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    sim = subprocess.Popen([str(SIM_NODE)], env=env, stdout=subprocess.DEVNULL)
+    controller = subprocess.Popen(
+        [
+            sys.executable,
+            str(Path(__file__).with_name("lockstep_controller.py")),
+            "--seconds",
+            str(seconds),
+            "--warmup",
+            "3",
+        ],
+        env=env,
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        out, _ = controller.communicate(timeout=seconds + 30.0)
+    finally:
+        stop(controller)
+        stop(sim)
+    print(out.strip())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    args = parser.parse_args()
+    print(f"load average: {os.getloadavg()}")
+    step_costs(args.steps)
+    lockstep_rate(args.seconds)
+
+
+if __name__ == "__main__":
+    main()
