@@ -32,6 +32,10 @@ sim_node:
     coulomb_friction: [0.3, 0.3, 0.2, 0.1]
     # Speed (rad/s) below which the Coulomb friction is smoothed (tanh).
     coulomb_smoothing_speed: 0.01
+    # Mechanical joint stops at the limits of wam4.yaml: spring (N·m/rad) and damper (N·m·s/rad)
+    # acting beyond a limit.
+    joint_stop_stiffness: 2000.0
+    joint_stop_damping: 20.0
     # Motor torque ripple, Eq. C.1.1: f1 = K_t * fraction * sin(periods1 * theta),
     # f2 = cogging_torque * sin(periods2 * theta) (N·m at the motor).
     ripple:

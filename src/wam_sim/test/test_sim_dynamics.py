@@ -24,10 +24,12 @@ def energy(sim: Simulator) -> float:
 
 
 def energy_drift(sim: Simulator, steps: int) -> float:
-    """Largest |E − E₀| over ``steps`` unforced cycles."""
+    """Largest |E − E₀| over ``steps`` unforced cycles, all inside the joint limits (the
+    joint stops would dissipate)."""
     e0, drift = energy(sim), 0.0
     for _ in range(steps):
         sim.step(np.zeros(4))
+        assert sim.wam.within_limits(sim.q)
         drift = max(drift, abs(energy(sim) - e0))
     return drift
 
@@ -48,7 +50,7 @@ def walls_sim() -> Simulator:
 
 def test_free_energy_is_conserved_without_gravity_and_friction():
     sim = Simulator(SimulatorConfig(gravity=False))
-    sim.reset([0.3, 0.4, -0.5, 1.2], [0.8, -0.6, 1.0, 1.5])
+    sim.reset([0.3, 0.4, -0.5, 1.2], [0.08, -0.06, 0.1, 0.15])
     assert energy_drift(sim, 10_000) / energy(sim) < 1e-6
 
 
@@ -56,7 +58,15 @@ def test_gravity_swing_conserves_total_energy():
     sim = Simulator(SimulatorConfig())
     sim.reset([0.3, 0.4, -0.5, 1.2])
     swing = 10.0  # J: the order of the swing's kinetic energy
-    assert energy_drift(sim, 2_000) / swing < 1e-6
+    assert energy_drift(sim, 500) / swing < 1e-6  # 0.5 s: the arm falls onto J2's stop later
+
+
+def test_joint_stop_catches_the_falling_arm():
+    sim = Simulator(SimulatorConfig())
+    sim.reset([0.3, 0.4, -0.5, 1.2])
+    for _ in range(3_000):
+        sim.step(np.zeros(4))
+    assert np.all(sim.q <= sim.wam.upper + 0.02) and np.all(sim.q >= sim.wam.lower - 0.02)
 
 
 def test_friction_dissipates_energy_monotonically():

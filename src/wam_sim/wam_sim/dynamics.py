@@ -20,9 +20,9 @@ A contact that touches while approaching gets a plastic impact: the velocity jum
 Compliant contacts: ``λ = max(0, −k φ − c φ̇)`` while ``φ < 0`` (a spring–damper normal force).
 
 Integration: classical RK4 over the control period with ``substeps`` sub-steps, the drive
-torque held over the period (zero-order hold, like the card's DAC) and joint friction evaluated
-at each stage; impacts are applied at the start of a sub-step (so a state at the end of a period
-is the one just before any impact it carries).
+torque held over the period (zero-order hold, like the card's DAC), joint friction and the
+joint stops (``wam_sim.joint_stops``) evaluated at each stage, and impacts applied at the start
+of a sub-step (so a state at the end of a period is the one just before any impact it carries).
 """
 
 from __future__ import annotations
@@ -34,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
+from wam_sim.joint_stops import JointStops
 
 TOUCH_TOLERANCE = 1e-5  # m: a contact closer than this (and not separating) may carry force
 SEPARATION_RATE = 1e-6  # m/s: a touching contact closing faster than this has an impact
@@ -169,6 +170,7 @@ class Integrator:
         period: float,
         substeps: int,
         friction: Callable[[np.ndarray], np.ndarray],
+        stops: JointStops,
     ) -> None:
         if not (np.isfinite(period) and period > 0.0):
             raise ValueError(f"control period must be > 0 s, got {period}")
@@ -178,9 +180,13 @@ class Integrator:
         self.period = float(period)
         self.substeps = int(substeps)
         self.friction = friction
+        self.stops = stops
 
     def derivative(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        return self.dynamics.acceleration(q, v, tau + self.friction(v))
+        tau = tau + self.friction(v)
+        if self.stops.engaged(q):
+            tau = tau + self.stops.torque(q, v)
+        return self.dynamics.acceleration(q, v, tau)
 
     def sample(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Sample:
         """Accelerations and contact forces at ``(q, q̇)`` under joint torque ``tau``."""

@@ -88,7 +88,7 @@ def config_from_parameters(p: dict[str, Any]) -> SimulatorConfig:
         raise InputError(f"parameter substeps must be >= 1, got {p['substeps']}")
     for name in ("viscous_friction_scale", "coulomb_smoothing_speed"):
         _positive(p, name)
-    for name in ("coulomb_friction", "torque_noise_std", "sensor_noise_std"):
+    for name in ("coulomb_friction", "torque_noise_std", "sensor_noise_std", "joint_stop_damping"):
         if np.any(np.asarray(p[name], dtype=float) < 0.0):
             raise InputError(f"parameter {name} must be >= 0, got {p[name]}")
     return SimulatorConfig(
@@ -101,6 +101,8 @@ def config_from_parameters(p: dict[str, Any]) -> SimulatorConfig:
         viscous_friction_scale=float(p["viscous_friction_scale"]),
         coulomb_friction=tuple(p["coulomb_friction"]),
         coulomb_smoothing_speed=float(p["coulomb_smoothing_speed"]),
+        joint_stop_stiffness=_positive(p, "joint_stop_stiffness"),
+        joint_stop_damping=float(p["joint_stop_damping"]),
         ripple=TorqueRipple(
             float(p["ripple.fluctuation_fraction"]),
             int(p["ripple.fluctuation_periods"]),

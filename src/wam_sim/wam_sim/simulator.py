@@ -20,6 +20,7 @@ from wam_description.transmission import wam_transmission
 from wam_sim.actuators import Actuators, JointFriction, TorqueRipple
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
 from wam_sim.dynamics import ContactDynamics, Integrator, Sample, model_with_gravity
+from wam_sim.joint_stops import JointStops
 from wam_sim.sensors import ForceSensor, encoder_counts
 
 PROJECTION_TOLERANCE = 1e-12  # m
@@ -39,6 +40,8 @@ class SimulatorConfig:
     viscous_friction_scale: float = 1.0  # times the model's joint damping (wam4.yaml)
     coulomb_friction: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # N·m
     coulomb_smoothing_speed: float = 0.01  # rad/s
+    joint_stop_stiffness: float = 2000.0  # N·m/rad
+    joint_stop_damping: float = 20.0  # N·m·s/rad
     ripple: TorqueRipple = field(default_factory=lambda: TorqueRipple(0.04, 6, 0.005, 24))
     torque_noise_std: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)  # N·m
     sensor_bias: tuple[float, ...] = (0.0,) * 6  # N, N·m
@@ -95,7 +98,12 @@ class Simulator:
             _vector(config.coulomb_friction, nq, "coulomb_friction"),
             config.coulomb_smoothing_speed,
         )
-        self.integrator = Integrator(self.dynamics, config.period, config.substeps, self.friction)
+        stops = JointStops(
+            self.wam.lower, self.wam.upper, config.joint_stop_stiffness, config.joint_stop_damping
+        )
+        self.integrator = Integrator(
+            self.dynamics, config.period, config.substeps, self.friction, stops
+        )
         self._seed_streams()
         self.actuators = Actuators(
             self.transmission,

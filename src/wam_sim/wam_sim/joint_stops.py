@@ -1,0 +1,30 @@
+"""The WAM's mechanical joint stops (§4.2.1: ``q`` lies in a product of open intervals).
+
+Beyond a joint limit a stiff spring–damper pushes the joint back,
+``τ_stop = −k (q − q_limit) − c q̇`` (zero inside the limits), so a falling or uncontrolled
+arm rests on its stops instead of passing through itself.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class JointStops:
+    """Spring–damper stops at ``lower``/``upper`` (rad) with stiffness ``k``, damping ``c``."""
+
+    def __init__(
+        self, lower: np.ndarray, upper: np.ndarray, stiffness: float, damping: float
+    ) -> None:
+        self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        self.middle = 0.5 * (self.lower + self.upper)
+        self.half_range = 0.5 * (self.upper - self.lower)
+        self.stiffness, self.damping = float(stiffness), float(damping)
+
+    def engaged(self, q: np.ndarray) -> bool:
+        return float((np.abs(q - self.middle) - self.half_range).max()) > 0.0
+
+    def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The stops' joint torque (N·m); call when :meth:`engaged`."""
+        beyond = np.minimum(q - self.lower, 0.0) + np.maximum(q - self.upper, 0.0)
+        return -self.stiffness * beyond - self.damping * v * (beyond != 0.0)
