@@ -1,8 +1,8 @@
 """``sim_figures --output-dir DIR``: reference runs of the simulator, as figures.
 
 * ``gravity_swing.png``: the pawn-carrying arm released at rest under gravity with zero
-  current, friction on: it falls onto J2's stop. Joint angles and total energy (which
-  friction and the stops only ever lower).
+  current, friction on: it falls onto J2's stop. Joint angles and total energy ``T + V``
+  (the stop spring's energy is not in it, hence the brief dip while the stop is compressed).
 * ``plane_contact.png``: the pawn over a horizontal plane 1 cm below its tip (§4.4): pushed
   down it falls, hits the plane (plastic impact) and presses with ``f = 10 + 5 sin(πt)`` N
   through ``τ = g(q) − J_pᵀ n f`` plus joint damping; at 4 s the command pulls with 3 N
