@@ -1,8 +1,8 @@
 """Benchmark of wam_sim: cost of one control step, and lockstep steps per wall-clock second.
 
 1. Cost of :meth:`Simulator.step` at the default 1 ms period: free motion (pawn, gravity and
-   joint friction on), rigid plane contact (pawn pressing with 10 N) and rigid dual walls
-   (dumbbell); printed in µs and as a share of the period (target < 10 %).
+   joint friction on, gravity-compensating currents), rigid plane contact (pawn pressing with
+   10 N) and rigid dual walls (dumbbell); in µs and as a share of the period (target < 10 %).
 2. Lockstep rate: ``sim_node`` (lockstep) in one process and a gravity-compensating PD
    controller (``lockstep_controller.py``) in another exchange counts and currents; the
    controller reports steps per wall-clock second (target ≥ 1000).
@@ -45,7 +45,8 @@ def step_costs(steps: int) -> None:
     free = Simulator(SimulatorConfig())
     free.set_disturbances(Disturbances(joint_friction=True))
     free.reset(Q_PLANE)
-    cases.append(("free motion (pawn)", free, np.zeros(4)))
+    hold = free.transmission.currents_for(free.wam.gravity_torque(Q_PLANE))
+    cases.append(("free motion (pawn)", free, hold))
     plane = Simulator(SimulatorConfig())
     plane.reset(Q_PLANE)
     plane.set_environment(plane_under_tip())
