@@ -12,6 +12,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point, Vector3
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from wam_description import names
@@ -178,4 +179,37 @@ def test_lockstep_exchange_rejects_bad_currents_and_repeats_exactly(start_node, 
     first, second = run_from_reset(), run_from_reset()
     assert first == second  # bit-identical ground truth
     assert first[0][:4] == Q0 and first[-1] != first[0]
+    assert node.alive()
+
+
+class Watcher:
+    """Records the sim cycles seen on the encoder counts and /clock."""
+
+    def __init__(self, node) -> None:
+        self.cycles: list[int] = []
+        self.clock: list[float] = []
+        node.create_subscription(
+            EncoderCounts, names.ENCODER_COUNTS_TOPIC, lambda m: self.cycles.append(m.cycle), 10
+        )
+        node.create_subscription(
+            Clock,
+            names.CLOCK_TOPIC,
+            lambda m: self.clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+            10,
+        )
+
+
+def test_lockstep_timeout_integrates_with_the_held_command(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "command_timeout:=0.05")
+    seen = Watcher(ros_node)
+    spin_until(ros_node, lambda: len(set(seen.cycles)) >= 4)  # no controller answers
+    assert sorted(set(seen.cycles)) == list(range(min(seen.cycles), max(seen.cycles) + 1))
+    assert max(seen.clock) == pytest.approx(max(seen.cycles) * 1e-3)
+    assert node.alive()
+
+
+def test_real_time_mode_free_runs(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    seen = Watcher(ros_node)
+    spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
     assert node.alive()
