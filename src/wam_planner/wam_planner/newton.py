@@ -56,7 +56,6 @@ class NewtonSettings:
     barrier_final: float = 1e-8
     barrier_decrease: float = 0.1
     stage_tolerance: float = 1e-4  # on ‖F‖ in the barrier stages before the last
-    inactive_slack: float = 1e-2  # min −C′ above which a refined level skips the τ schedule
     armijo: float = 1e-4
     min_step: float = 1e-10
     min_shift: float = 1e-8  # first δ > 0, relative to the largest y diagonal entry
@@ -446,22 +445,12 @@ def newton_solve(
     )
 
 
-def _barrier_schedule(settings: NewtonSettings, start: float) -> list[float]:
-    """τ from ``start`` down to ``barrier_final`` by ``barrier_decrease`` (Eq. 2.4.7)."""
-    schedule = [start]
+def _barrier_schedule(settings: NewtonSettings) -> list[float]:
+    """τ from ``barrier_initial`` down to ``barrier_final`` by ``barrier_decrease`` (Eq. 2.4.7)."""
+    schedule = [settings.barrier_initial]
     while schedule[-1] * settings.barrier_decrease >= settings.barrier_final * (1 - 1e-12):
         schedule.append(schedule[-1] * settings.barrier_decrease)
     return schedule
-
-
-def _barrier_start(
-    problem: VariationalProblem, x: NDArray, settings: NewtonSettings, first: bool
-) -> float:
-    """τ₀: the full schedule on the first level or near active bounds, else the final τ."""
-    if first:
-        return settings.barrier_initial
-    slack = float(np.min(-knot_constraints(problem.inequalities, x).value))
-    return settings.barrier_final if slack > settings.inactive_slack else settings.barrier_initial
 
 
 def _initial_iterate(
@@ -509,10 +498,8 @@ def solve(
         else:
             q = _refined_iterate(problem, q)
         schedule = [0.0]
-        if problem.inequalities:
-            schedule = _barrier_schedule(
-                settings, _barrier_start(problem, q.x, settings, level == 0)
-            )
+        if problem.inequalities:  # a refined level starts close to its solution: final τ only
+            schedule = _barrier_schedule(settings)[-1 if level else 0 :]
         for stage, barrier in enumerate(schedule):
             kkt = _KKT(disc, barrier)
             last = stage == len(schedule) - 1

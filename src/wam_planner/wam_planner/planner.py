@@ -4,22 +4,28 @@ Builds problem Pr2.6 (Eqs. 2.5.5–2.5.9, or a plane surface, or no surface) fro
 model, solves it (:func:`wam_planner.newton.solve`) from joint-space straight-line knots moved
 onto the surface, interpolates (:mod:`wam_planner.interpolation`) and, if the samples exceed
 the joint velocity limits, stretches time linearly (:mod:`wam_planner.time_scaling`).
+
+The thesis leaves the initial guess open. When Newton's method does not converge from the
+straight-line guess, the planner continues on the problem data: it solves with the alignment
+weight of Eq. 2.5.9 scaled by ``continuation`` (0.1, 0.3: closer to the convex speed terms)
+and starts each next solve from the previous knots, ending with the requested weights.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.interpolate import interp1d
 
 from wam_description.model import WamModel
 from wam_planner.constraints import box_bounds
 from wam_planner.interpolation import Samples, interpolate
 from wam_planner.kinematics import WamKinematics
 from wam_planner.lagrangians import SquaredNorm
-from wam_planner.newton import NewtonSettings, Solution, linear_guess, solve
+from wam_planner.newton import ConvergenceError, NewtonSettings, Solution, linear_guess, solve
 from wam_planner.problem import VariationalProblem
 from wam_planner.projection import nearest_on_surface
 from wam_planner.surfaces import Plane, Sphere
@@ -61,6 +67,7 @@ class PlannerSettings:
     interpolation_tolerance: float = 1e-9  # m, Eq. 2.4.10 stopping distance
     interpolation_iterations: int = 20
     limit_margin: float = 1e-6  # rad, the initial guess stays this far inside the limits
+    continuation: tuple[float, ...] = (0.1, 0.3)  # alignment-weight factors of the fallback
     velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
 
 
@@ -123,15 +130,34 @@ class Planner:
             return line
         return lambda t: np.array([self.project(q, surface) for q in line(t)])
 
+    def solve(self, request: PlanRequest) -> Solution:
+        """Newton's method on P2.6 from the straight-line guess, else by continuation."""
+        problem = self.problem(request)
+        guess = self.initial_guess(problem, request.surface)
+        try:
+            return solve(problem, request.partitions, self.settings.newton, guess)
+        except ConvergenceError as direct:
+            if request.surface is None or not request.weights.alignment:
+                raise
+            try:
+                return self._continuation(request, guess)
+            except ConvergenceError as error:
+                raise ConvergenceError(
+                    f"{direct}; continuation in the alignment weight also failed: {error}"
+                ) from error
+
+    def _continuation(self, request: PlanRequest, guess) -> Solution:
+        """Solve with the alignment weight scaled by each factor, warm-starting the next."""
+        for factor in (*self.settings.continuation, 1.0):
+            weights = replace(request.weights, alignment=factor * request.weights.alignment)
+            problem = self.problem(replace(request, weights=weights))
+            solution = solve(problem, request.partitions, self.settings.newton, guess)
+            guess = interp1d(solution.times, solution.knots, axis=0)
+        return solution
+
     def plan(self, request: PlanRequest) -> Plan:
         started = time.perf_counter()
-        problem = self.problem(request)
-        solution = solve(
-            problem,
-            request.partitions,
-            self.settings.newton,
-            self.initial_guess(problem, request.surface),
-        )
+        solution = self.solve(request)
         solve_time = time.perf_counter() - started
         samples = self._sample(request, solution, request.duration)
         limits = self.settings.velocity_limit_fraction * self.model.velocity_limit
