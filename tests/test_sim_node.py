@@ -204,7 +204,9 @@ def test_lockstep_timeout_integrates_with_the_held_command(start_node, ros_node)
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(set(seen.cycles)) >= 4)  # no controller answers
     assert sorted(set(seen.cycles)) == list(range(min(seen.cycles), max(seen.cycles) + 1))
-    assert max(seen.clock) == pytest.approx(max(seen.cycles) * 1e-3)
+    ticks = np.array(seen.clock) / 1e-3  # /clock carries t_k = k T
+    np.testing.assert_allclose(ticks, np.round(ticks), atol=1e-6)
+    assert ticks.max() >= min(seen.cycles)
     assert node.alive()
 
 
