@@ -36,6 +36,7 @@ JOINT_TORQUE_COMMAND_TOPIC: Final = "/wam/joint_torque_command"
 # --- Topics: force sensor ----------------------------------------------------------------
 FT_RAW_TOPIC: Final = "/wam/ft/raw"
 FT_COMPENSATED_TOPIC: Final = "/wam/ft/compensated"
+CLOCK_TOPIC: Final = "/clock"
 # --- Topics: simulator ground truth (evaluation only, never used by controllers) ---------
 SIM_GROUND_TRUTH_NAMESPACE: Final = "/wam_sim/ground_truth"
 SIM_GROUND_TRUTH_JOINT_STATES_TOPIC: Final = SIM_GROUND_TRUTH_NAMESPACE + "/joint_states"
@@ -43,4 +44,11 @@ SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC: Final = (
     SIM_GROUND_TRUTH_NAMESPACE + "/joint_accelerations"
 )
 SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_wrench"
-CLOCK_TOPIC: Final = "/clock"
+
+
+def sim_contact_wrench_topic(index: int) -> str:
+    """Ground-truth wrench topic of contact ``index`` (0-based, the ContactModel surface order).
+
+    ROS topic tokens may not start with a digit, so ``…/contact_wrench/contact_<i>``.
+    """
+    return f"{SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX}/contact_{index}"

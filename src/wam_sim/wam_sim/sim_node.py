@@ -59,14 +59,6 @@ TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
 
 
-def contact_wrench_topic(index: int) -> str:
-    """Ground-truth wrench topic of contact ``index`` (0-based, the ContactModel surface order).
-
-    ROS topic tokens may not start with a digit, so ``…/contact_wrench/contact_<i>``.
-    """
-    return f"{names.SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX}/contact_{index}"
-
-
 PUBLISHED = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
@@ -174,7 +166,8 @@ class SimNode(Node):
         self.state_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
         self.rate_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED)
         self.contact_pubs = [
-            pub(WrenchStamped, contact_wrench_topic(i), PUBLISHED) for i in range(MAX_CONTACTS)
+            pub(WrenchStamped, names.sim_contact_wrench_topic(i), PUBLISHED)
+            for i in range(MAX_CONTACTS)
         ]
         self.create_subscription(
             MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self.on_command, RECEIVED
