@@ -14,6 +14,10 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
+  <exec_depend>wam_interp</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>trajectory_msgs</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,5 +21,12 @@ setup(
         "Optimal joint trajectories with the end-effector held on a surface: Newton's method on the discretized constrained variational problem, then constraint-preserving interpolation (thesis ch. 2)."
     ),
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "planner_node = wam_planner.planner_node:main",
+            "example_2_1 = wam_planner.examples.example_2_1:main",
+            "example_2_2 = wam_planner.examples.example_2_2:main",
+            "example_2_3 = wam_planner.examples.example_2_3:main",
+        ]
+    },
 )

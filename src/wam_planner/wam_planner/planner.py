@@ -170,7 +170,7 @@ class Planner:
                 )
             scaled = self._sample(request, solution, scale * request.duration)
             times, qd, qdd = scale_time(
-                scaled.times / scale, scaled.velocities, scaled.accelerations, scale
+                scaled.times, scaled.velocities, scaled.accelerations, scale
             )
             samples = scaled._replace(times=times, velocities=qd, accelerations=qdd)
         return Plan(solution, samples, scale, solve_time)

@@ -1,0 +1,180 @@
+"""``planner_node``: the planner of ch. 2 as ``wam_interfaces/srv/PlanConstrainedTrajectory``.
+
+The node translates messages and parameters only: validation is in
+:mod:`wam_planner.plan_request`, the mathematics in :mod:`wam_planner.planner`. A malformed
+or infeasible request is answered with ``success=false`` and a message naming the problem;
+it is logged, counted and the counts are published on /diagnostics.
+
+Planning takes up to seconds. The service callback runs in its own mutually exclusive
+callback group on a multi-threaded executor, so the node serves one plan at a time (requests
+queue) while its other callbacks (diagnostics) keep running.
+"""
+
+from __future__ import annotations
+
+from builtin_interfaces.msg import Duration
+from numpy.typing import NDArray
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import MultiThreadedExecutor
+from rclpy.node import Node
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from wam_description.model import shared_model
+from wam_description.names import BASE_FRAME, JOINT_NAMES, PLAN_TRAJECTORY_SERVICE
+from wam_description.node_support import publish_rejections_periodically, run_node
+from wam_description.parameters import declare_defaults
+from wam_description.rejections import InputError, RejectionCounter
+from wam_interfaces.srv import PlanConstrainedTrajectory
+from wam_planner.interpolation import InterpolationError
+from wam_planner.newton import (
+    ConvergenceError,
+    InfeasibleGuessError,
+    NewtonSettings,
+    format_log,
+)
+from wam_planner.plan_request import RequestFields, RequestLimits, plan_request
+from wam_planner.planner import Plan, Planner, PlannerSettings, VelocityLimitError
+from wam_planner.problem import ConstraintViolationError
+
+NODE_NAME = "planner_node"
+PARAMETER_RANGES = {
+    "default_time_partitions": (2, 4096),
+    "max_time_partitions": (2, 4096),
+    "default_sample_period": (1e-5, 1.0),
+    "max_samples": (2, 10_000_000),
+    "surface_tolerance": (0.0, 0.1),
+    "normal_tolerance": (0.0, 0.5),
+    "tangent_tolerance": (0.0, 1.0),
+    "newton_tolerance": (1e-14, 1e-2),
+    "newton_max_iterations": (1, 10_000),
+    "interpolation_tolerance": (1e-14, 1e-3),
+    "velocity_limit_fraction": (0.01, 1.0),
+    "diagnostics_period": (0.01, None),
+}
+PLANNING_ERRORS = (
+    ConstraintViolationError,
+    InfeasibleGuessError,
+    ConvergenceError,
+    InterpolationError,
+    VelocityLimitError,
+)
+
+
+def _duration(seconds: float) -> Duration:
+    nanoseconds = round(seconds * 1e9)
+    return Duration(sec=nanoseconds // 1_000_000_000, nanosec=nanoseconds % 1_000_000_000)
+
+
+def _points(times: NDArray, *columns: NDArray) -> list[JointTrajectoryPoint]:
+    """Trajectory points with positions (and velocities, accelerations if given)."""
+    fields = ("positions", "velocities", "accelerations")
+    return [
+        JointTrajectoryPoint(
+            time_from_start=_duration(float(t)),
+            **{name: column[k].tolist() for name, column in zip(fields, columns, strict=False)},
+        )
+        for k, t in enumerate(times)
+    ]
+
+
+class PlannerNode(Node):
+    """Service /wam/plan_trajectory (one plan at a time, see the module docstring)."""
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        p = declare_defaults(self, "wam_planner", NODE_NAME, PARAMETER_RANGES)
+        if p["default_time_partitions"] > p["max_time_partitions"]:
+            raise InputError("parameter default_time_partitions: above max_time_partitions")
+        self.limits = RequestLimits(
+            p["default_time_partitions"],
+            p["max_time_partitions"],
+            p["default_sample_period"],
+            p["max_samples"],
+            p["surface_tolerance"],
+            p["normal_tolerance"],
+            p["tangent_tolerance"],
+        )
+        settings = PlannerSettings(
+            newton=NewtonSettings(
+                tolerance=p["newton_tolerance"], max_iterations=p["newton_max_iterations"]
+            ),
+            interpolation_tolerance=p["interpolation_tolerance"],
+            velocity_limit_fraction=p["velocity_limit_fraction"],
+        )
+        self.planner = Planner(shared_model(p["payload"]), settings)
+        self.rejections = RejectionCounter()
+        publish_rejections_periodically(self, self.rejections, p["diagnostics_period"])
+        self.create_service(
+            PlanConstrainedTrajectory,
+            PLAN_TRAJECTORY_SERVICE,
+            self.on_request,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
+        self.get_logger().info(f"serving {PLAN_TRAJECTORY_SERVICE}")
+
+    def on_request(
+        self,
+        request: PlanConstrainedTrajectory.Request,
+        response: PlanConstrainedTrajectory.Response,
+    ) -> PlanConstrainedTrajectory.Response:
+        try:
+            fields = RequestFields(
+                *(getattr(request, name) for name in RequestFields.__dataclass_fields__)
+            )
+            plan_input = plan_request(fields, self.planner, self.limits)
+            plan = self.planner.plan(plan_input)
+        except InputError as err:
+            return self.reject(response, str(err), str(err).split(":", 1)[0].split("[", 1)[0])
+        except PLANNING_ERRORS as err:
+            return self.reject(response, f"planning failed: {err}", type(err).__name__)
+        except Exception as err:  # a bug must not take the service down: report it
+            self.get_logger().error(f"planning failed: {err!r}")
+            response.success, response.message = False, f"internal error: {err}"
+            return response
+        self.get_logger().info("Newton iteration log:\n" + format_log(plan.solution.log))
+        self.fill(response, plan_input.start, plan_input.goal, plan)
+        response.success = True
+        response.message = (
+            f"ok: n={plan.solution.partitions}, ‖∇J̃′‖={plan.solution.residual:.2e}, "
+            f"time scale {plan.time_scale:.3g}"
+        )
+        return response
+
+    def fill(
+        self,
+        response: PlanConstrainedTrajectory.Response,
+        start: NDArray,
+        goal: NDArray,
+        plan: Plan,
+    ) -> None:
+        stamp = self.get_clock().now().to_msg()
+        s = plan.samples
+        response.trajectory = JointTrajectory(
+            joint_names=list(JOINT_NAMES),
+            points=_points(s.times, s.positions, s.velocities, s.accelerations),
+        )
+        solution = plan.solution
+        response.knots = JointTrajectory(
+            joint_names=list(JOINT_NAMES),
+            points=_points(solution.times * plan.time_scale, solution.knots),
+        )
+        for trajectory in (response.trajectory, response.knots):
+            trajectory.header.stamp, trajectory.header.frame_id = stamp, BASE_FRAME
+        response.start_positions_used = start.tolist()
+        response.goal_positions_used = goal.tolist()
+        response.cost = float(solution.cost)
+        response.max_constraint_violation = float(s.max_violation)
+        response.iterations = int(solution.iterations)
+        response.solve_time = float(plan.solve_time)
+
+    def reject(
+        self, response: PlanConstrainedTrajectory.Response, reason: str, kind: str
+    ) -> PlanConstrainedTrajectory.Response:
+        self.rejections.count(kind)
+        self.get_logger().warning(f"rejected request: {reason}")
+        response.success, response.message = False, reason
+        return response
+
+
+def main() -> None:
+    run_node(PlannerNode, executor_factory=MultiThreadedExecutor)
