@@ -69,6 +69,8 @@ class PlannerSettings:
     limit_margin: float = 1e-6  # rad, the initial guess stays this far inside the limits
     continuation: tuple[float, ...] = (0.1, 0.3)  # alignment-weight factors of the fallback
     velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
+    time_scaling_rounds: int = 5
+    time_scaling_margin: float = 1e-3  # stretch this much beyond the factor the samples need
 
 
 @dataclass
@@ -156,24 +158,39 @@ class Planner:
         return solution
 
     def plan(self, request: PlanRequest) -> Plan:
+        """Solve P2.6, sample A2.3 and, if needed, stretch time to meet the velocity limits.
+
+        The stretch factor s (§2.4.1) is raised until the samples at the request's period of
+        the stretched trajectory respect the limits (a finer sampling can reveal a higher
+        peak than the first one).
+        """
         started = time.perf_counter()
         solution = self.solve(request)
         solve_time = time.perf_counter() - started
-        samples = self._sample(request, solution, request.duration)
         limits = self.settings.velocity_limit_fraction * self.model.velocity_limit
-        scale = velocity_scale(samples.velocities, limits)
-        if scale > 1.0:
+        scale = 1.0
+        samples = self._sample(request, solution, request.duration)
+        excess = velocity_scale(samples.velocities, limits)
+        for _ in range(self.settings.time_scaling_rounds):
+            if excess <= 1.0:
+                return Plan(solution, samples, scale, solve_time)
             if np.any(request.start_velocity) or np.any(request.goal_velocity):
                 raise VelocityLimitError(
-                    f"joint velocities exceed the limits by a factor {scale:.3g}; time scaling "
-                    "would change the non-zero start/goal velocities: lengthen the duration"
+                    f"joint velocities exceed the limits by a factor {excess:.3g}; time "
+                    "scaling would change the non-zero start/goal velocities: lengthen the "
+                    "duration"
                 )
+            scale *= excess * (1.0 + self.settings.time_scaling_margin)
             scaled = self._sample(request, solution, scale * request.duration)
             times, qd, qdd = scale_time(
                 scaled.times, scaled.velocities, scaled.accelerations, scale
             )
             samples = scaled._replace(times=times, velocities=qd, accelerations=qdd)
-        return Plan(solution, samples, scale, solve_time)
+            excess = velocity_scale(qd, limits)
+        raise VelocityLimitError(
+            f"time scaling by {scale:.4g} still leaves the joint velocities {excess:.4g} times "
+            "over the limits"
+        )
 
     def _sample(self, request: PlanRequest, solution: Solution, duration: float) -> Samples:
         """A2.3 samples at the request's period over ``duration``, in the solution's time."""
