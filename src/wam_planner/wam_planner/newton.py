@@ -26,6 +26,7 @@ their neighbours. The solver returns only when ‖F‖ ≤ tolerance; otherwise 
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -527,6 +528,18 @@ def _check_strictly_feasible(problem: VariationalProblem, x: NDArray) -> None:
                 f"initial guess violates inequality constraint {j} by {worst:.3g}: "
                 "the barrier method needs a strictly feasible start"
             )
+
+
+def quadratic_constants(log: list[IterationRecord]) -> list[float]:
+    """‖F⁺‖/‖F‖² for successive iterations of the last Newton solve (final n and τ).
+
+    Bounded constants in the last iterations mean quadratic convergence.
+    """
+    last = log[-1]
+    residuals = [
+        r.residual for r in log if r.partitions == last.partitions and r.barrier == last.barrier
+    ]
+    return [b / a**2 for a, b in itertools.pairwise(residuals) if a > 0.0]
 
 
 def format_log(log: list[IterationRecord]) -> str:
