@@ -24,7 +24,7 @@ def _central(f, x: np.ndarray) -> np.ndarray:
 
 def test_kinematic_derivatives_match_finite_differences(kinematics: WamKinematics) -> None:
     q = np.random.default_rng(0).uniform(-1.0, 1.0, 4)
-    kin = kinematics.evaluate(q[None])
+    kin = kinematics.evaluate(q[None], third_order=True)
     np.testing.assert_allclose(
         kin.jacobian[0], shared_model("pawn").frame_jacobian(q)[:3], atol=1e-12
     )

@@ -13,7 +13,6 @@ products. o is the z axis of the tip frame, along the forearm (link 4's z axis, 
 
 from __future__ import annotations
 
-from itertools import combinations_with_replacement, permutations
 from typing import NamedTuple
 
 import numpy as np
@@ -30,21 +29,30 @@ class TipKinematics(NamedTuple):
     position: NDArray
     jacobian: NDArray
     hessian: NDArray
-    third: NDArray
+    third: NDArray | None  # only when asked for (the end-effector speed term needs it)
     axis: NDArray
     axis_jacobian: NDArray
     axis_hessian: NDArray
 
 
+def _cross(a: NDArray, b: NDArray) -> NDArray:
+    """a × b along the last axis (broadcast), without numpy.cross's per-call overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
-    """Order-(m+1) derivatives from order-m ones: ∂ᵢ X_{s} = wᵢ × X_{s} for i ≤ min(s)."""
+    """Order-m derivatives from order-(m−1) ones: ∂ᵢ X_s = wᵢ × X_s for i ≤ min(s).
+
+    For every multi-index (sorted: i ≤ j ≤ …) the smallest index turns the lower-order
+    derivative of the others; all multi-indices are evaluated at once.
+    """
     count, _, q = lower.shape[:3]
-    out = np.zeros((count, 3) + (q,) * order)
-    for index in combinations_with_replacement(range(q), order):
-        value = np.cross(axes[:, index[0]], lower[(slice(None), slice(None), *index[1:])])
-        for perm in set(permutations(index)):
-            out[(slice(None), slice(None), *perm)] = value
-    return out
+    index = np.sort(np.indices((q,) * order).reshape(order, -1), axis=0)
+    turned = lower[(slice(None), slice(None), *index[1:])]  # (N, 3, qᵐ)
+    out = _cross(axes[:, index[0], :], np.moveaxis(turned, 1, -1))
+    return np.moveaxis(out, -1, 1).reshape((count, 3) + (q,) * order)
 
 
 class WamKinematics:
@@ -78,11 +86,11 @@ class WamKinematics:
             jac[k], axes[k] = j6[:3], j6[3:].T
         return p, jac, axes, axis
 
-    def evaluate(self, q: NDArray) -> TipKinematics:
-        """All derivatives for a batch of configurations (N, q)."""
+    def evaluate(self, q: NDArray, third_order: bool = False) -> TipKinematics:
+        """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``."""
         p, jac, axes, o = self.first_order(np.asarray(q, dtype=float))
         hessian = _raise_order(axes, jac, 2)
-        third = _raise_order(axes, hessian, 3)
+        third = _raise_order(axes, hessian, 3) if third_order else None
         o_jac = np.cross(axes, o[:, None, :]).transpose(0, 2, 1)
         o_hess = _raise_order(axes, o_jac, 2)
         return TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)
