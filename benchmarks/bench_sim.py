@@ -3,9 +3,9 @@
 1. Cost of :meth:`Simulator.step` at the default 1 ms period: free motion (pawn, gravity and
    joint friction on, gravity-compensating currents), rigid plane contact (pawn pressing with
    10 N) and rigid dual walls (dumbbell); in µs and as a share of the period (target < 10 %).
-2. Lockstep rate: ``sim_node`` (lockstep) in one process and a gravity-compensating PD
-   controller (``lockstep_controller.py``) in another exchange counts and currents; the
-   controller reports steps per wall-clock second (target ≥ 1000).
+2. Lockstep rate: ``sim_node`` (lockstep) in one process and the gravity-compensating PD of
+   ``closed_loop_example`` in another exchange counts and currents over DDS; the controller
+   reports cycles per wall-clock second (target ≥ 1000).
 
 Run after ``scripts/bootstrap`` in ``source scripts/env.sh``: ``python benchmarks/bench_sim.py``.
 """
@@ -14,19 +14,18 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
-import sys
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
+from wam_description.node_process import NodeProcess, installed_executable
 from wam_sim.scenarios import Q_PLANE, Q_WALLS, plane_under_tip, pressing_currents, walls_at_spheres
 from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 
-ROOT = Path(__file__).resolve().parents[1]
-SIM_NODE = ROOT / "install" / "wam_sim" / "lib" / "wam_sim" / "sim_node"
+INSTALL = Path(__file__).resolve().parents[1] / "install"
 
 
 def step_cost(sim: Simulator, currents: np.ndarray, steps: int) -> float:
@@ -65,39 +64,17 @@ def step_costs(steps: int) -> None:
         print(f"step cost {name:36s} {cost * 1e6:7.1f} us  = {share:6.1%} of the period")
 
 
-def stop(process: subprocess.Popen, timeout: float = 10.0) -> None:
-    if process.poll() is None:
-        os.kill(process.pid, signal.SIGINT)
-        try:
-            process.wait(timeout)
-        except subprocess.TimeoutExpired:
-            os.kill(process.pid, signal.SIGKILL)
-            process.wait(5.0)
-
-
 def lockstep_rate(seconds: float) -> None:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(os.getpid() % 100 + 101))
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    sim = subprocess.Popen([str(SIM_NODE)], env=env, stdout=subprocess.DEVNULL)
-    controller = subprocess.Popen(
-        [
-            sys.executable,
-            str(Path(__file__).with_name("lockstep_controller.py")),
-            "--seconds",
-            str(seconds),
-            "--warmup",
-            "3",
-        ],
-        env=env,
-        stdout=subprocess.PIPE,
-        text=True,
-    )
+    os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 100 + 101)
+    log_dir = Path(tempfile.mkdtemp(prefix="bench_sim_"))
+    sim = NodeProcess(INSTALL, "wam_sim", "sim_node", [], log_dir)
     try:
-        out, _ = controller.communicate(timeout=seconds + 30.0)
+        command = [str(installed_executable(INSTALL, "wam_sim", "closed_loop_example"))]
+        command += ["--seconds", str(seconds), "--no-figure"]
+        result = subprocess.run(command, capture_output=True, text=True, timeout=seconds * 10 + 60)
     finally:
-        stop(controller)
-        stop(sim)
-    print(out.strip())
+        sim.stop()
+    print(result.stdout.strip() or result.stderr.strip())
 
 
 def main() -> None:

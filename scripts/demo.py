@@ -22,6 +22,7 @@ INSTALL = WORKSPACE / "install"
 NODES = [
     ("wam_interp", "interp_node"),
     ("wam_planner", "planner_node"),
+    ("wam_sim", "sim_node"),
 ]
 # (package, executable, what it shows): each takes --output-dir and saves its figures there.
 EXAMPLES = [
@@ -30,6 +31,7 @@ EXAMPLES = [
     ("wam_planner", "example_2_2", "thesis example 2.2: minimum tangential acceleration on S²"),
     ("wam_planner", "example_2_3", "thesis example 2.3: WAM tip on a sphere, via the service"),
     ("wam_sim", "sim_figures", "simulator: gravity swing and rigid plane contact"),
+    ("wam_sim", "closed_loop_example", "sim_node driven over DDS by a controller process"),
 ]
 
 

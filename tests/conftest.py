@@ -9,6 +9,7 @@ discovery stays on loopback and every test session gets its own ``ROS_DOMAIN_ID`
 from __future__ import annotations
 
 import os
+import subprocess
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -16,7 +17,7 @@ from typing import Any
 
 import pytest
 
-from wam_description.node_process import NodeProcess
+from wam_description.node_process import NodeProcess, installed_executable
 
 WORKSPACE = Path(__file__).resolve().parents[1]
 INSTALL = WORKSPACE / "install"
@@ -38,6 +39,20 @@ def start_node(tmp_path: Path) -> Iterator[Callable[..., NodeProcess]]:
     yield start
     for node in started:
         node.stop()
+
+
+@pytest.fixture
+def run_executable() -> Callable[..., subprocess.CompletedProcess]:
+    """``run_executable(package, executable, *args, timeout=120)``: run an installed
+    executable (an example, a tool) to completion, its output captured."""
+
+    def run(
+        package: str, executable: str, *args: str, timeout: float = 120.0
+    ) -> subprocess.CompletedProcess:
+        command = [str(installed_executable(INSTALL, package, executable)), *args]
+        return subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+
+    return run
 
 
 @pytest.fixture(scope="session")

@@ -25,6 +25,7 @@ setup(
         "console_scripts": [
             "sim_node = wam_sim.sim_node:main",
             "sim_figures = wam_sim.figures:main",
+            "closed_loop_example = wam_sim.closed_loop_example:main",
         ]
     },
 )
