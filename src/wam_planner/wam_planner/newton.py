@@ -27,6 +27,7 @@ their neighbours. The solver returns only when ‖F‖ ≤ tolerance; otherwise 
 from __future__ import annotations
 
 import itertools
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -81,6 +82,7 @@ class IterationRecord:
     step: float
     cost: float
     shift: float = 0.0
+    seconds: float = 0.0  # wall time of the iteration (direction, line search)
 
 
 @dataclass
@@ -429,6 +431,7 @@ def newton_solve(
             return v, norm
         if iteration == settings.max_iterations:
             break
+        started = time.perf_counter()
         step = _regularised_step(kkt, v, r, ev, penalty, None, settings)
         accepted = _line_search(kkt, v, r, ev, step, settings)
         while accepted is None:
@@ -437,7 +440,16 @@ def newton_solve(
         penalty = step.penalty
         point, length, r_next, ev_next = accepted
         log.append(
-            IterationRecord(kkt.disc.n, kkt.barrier, iteration, norm, length, ev.cost, step.shift)
+            IterationRecord(
+                kkt.disc.n,
+                kkt.barrier,
+                iteration,
+                norm,
+                length,
+                ev.cost,
+                step.shift,
+                time.perf_counter() - started,
+            )
         )
         v, r, ev = point, r_next, ev_next
     raise ConvergenceError(

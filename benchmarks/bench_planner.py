@@ -1,0 +1,139 @@
+"""Benchmark the Newton solver of P2.6 on Example 2.3 against CasADi+IPOPT and scipy SLSQP.
+
+    python benchmarks/bench_planner.py [--partitions 16 32 64 128 256] [--repeats 3]
+                                       [--slsqp-max 128]
+
+For each n, all three solve the identical discretized problem (Eqs. 2.3.14–2.3.29 for
+Eq. 2.5.8 on the sphere, joint limits on) from the same initial curve (straight joint-space
+knots moved onto the sphere at A2.2's first n, linearly interpolated): our banded Newton
+with A2.2 (:func:`wam_planner.newton.solve`), IPOPT through CasADi (exact Hessian; its symbolic
+set-up is timed separately) and SLSQP with our exact gradients. It prints the solve times
+(best of ``--repeats``, measured in one run) as ratios, the iteration counts, our time per
+Newton iteration at the final n (and per knot, to show the linear growth), and the relative
+cost differences. SLSQP (dense) is skipped above ``--slsqp-max``. Not a test: timings depend
+on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import scipy.optimize
+import scipy.sparse as sp
+from scipy.interpolate import interp1d
+
+from wam_description.model import shared_model
+from wam_planner.discretization import Discretization
+from wam_planner.examples import example_2_3
+from wam_planner.ipopt_reference import solve_with_ipopt
+from wam_planner.newton import partition_schedule, solve
+from wam_planner.planner import Planner
+
+
+def best_of(repeats: int, run):
+    """(best wall time, result of the last run)."""
+    best, result = np.inf, None
+    for _ in range(repeats):
+        started = time.perf_counter()
+        result = run()
+        best = min(best, time.perf_counter() - started)
+    return best, result
+
+
+def slsqp(problem, n: int, guess: np.ndarray, lower: np.ndarray, upper: np.ndarray):
+    """SLSQP on the same J′ with its exact gradient and the exact constraint Jacobian."""
+    disc = Discretization(problem, n)
+    constraint = problem.equalities[0]
+    p = problem.dimension
+
+    def cost(x):
+        ev = disc.evaluate(x)
+        return ev.cost, ev.gradient
+
+    def jacobian(x):
+        gradient = constraint(x.reshape(-1, p)).gradient
+        return sp.block_diag(list(gradient[:, None, :])).toarray()
+
+    return scipy.optimize.minimize(
+        cost,
+        guess.reshape(-1),
+        jac=True,
+        method="SLSQP",
+        bounds=list(zip(np.tile(lower, n - 1), np.tile(upper, n - 1), strict=True)),
+        constraints=[
+            {"type": "eq", "fun": lambda x: constraint(x.reshape(-1, p)).value, "jac": jacobian}
+        ],
+        options={"ftol": 1e-12, "maxiter": 1000},
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--partitions", type=int, nargs="+", default=[16, 32, 64, 128, 256])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--slsqp-max", type=int, default=128)
+    args = parser.parse_args()
+
+    model = shared_model("pawn")
+    planner = Planner(model)
+    sphere = example_2_3.sphere()
+    start = planner.project(example_2_3.START_SEED, sphere)
+    goal = planner.project(example_2_3.GOAL_SEED, sphere)
+    print(f"Example 2.3: start {np.round(start, 4).tolist()}, goal {np.round(goal, 4).tolist()}")
+    header = (
+        f"{'n':>4} {'ours s':>8} {'it':>4} {'ms/it':>7} {'us/it/n':>8} {'ipopt s':>8} "
+        f"{'setup s':>8} {'it':>4} {'ours/ip':>8} {'slsqp s':>8} {'it':>4} {'ours/sq':>8} "
+        f"{'dJ ipopt':>9} {'dJ slsqp':>9}"
+    )
+    print(header)
+    for n in args.partitions:
+        request = example_2_3.plan_request(start, goal, n)
+        problem = planner.problem(request)
+        first = Discretization(problem, partition_schedule(n, 8)[0])
+        curve = interp1d(
+            first.times,
+            np.vstack([start, planner.initial_guess(problem, sphere)(first.times[1:-1]), goal]),
+            axis=0,
+        )
+        ours_time, ours = best_of(
+            args.repeats, lambda p=problem, c=curve, n=n: solve(p, n, initial_guess=c)
+        )
+        final = [r for r in ours.log if r.partitions == n and r.step > 0]
+        per_iteration = float(np.mean([r.seconds for r in final]))
+        guess = curve(Discretization(problem, n).times[1:-1])
+        runs = []
+        for _ in range(args.repeats):
+            started = time.perf_counter()
+            runs.append((solve_with_ipopt(model, request, guess), time.perf_counter() - started))
+        ipopt = runs[-1][0]
+        ipopt_time = min(run.seconds for run, _ in runs)
+        setup = runs[0][1] - runs[0][0].seconds
+        ipopt_diff = abs(ours.cost - ipopt.cost) / abs(ipopt.cost)
+        line = (
+            f"{n:4d} {ours_time:8.3f} {ours.iterations:4d} {1e3 * per_iteration:7.2f} "
+            f"{1e6 * per_iteration / n:8.1f} {ipopt_time:8.3f} {setup:8.3f} {ipopt.iterations:4d} "
+            f"{ours_time / ipopt_time:8.2f} "
+        )
+        if n <= args.slsqp_max:
+            slsqp_time, reference = best_of(
+                1, lambda p=problem, g=guess, n=n: slsqp(p, n, g, model.lower, model.upper)
+            )
+            slsqp_diff = abs(ours.cost - reference.fun) / abs(reference.fun)
+            line += (
+                f"{slsqp_time:8.3f} {reference.nit:4d} {ours_time / slsqp_time:8.3f} "
+                f"{ipopt_diff:9.1e} {slsqp_diff:9.1e}"
+            )
+        else:
+            line += f"{'skipped':>8} {'':>4} {'':>8} {ipopt_diff:9.1e} {'':>9}"
+        print(line, flush=True)
+    print(
+        "ours: A2.2 from n=8 doubling, total Newton iterations over all levels; ms/it at the "
+        "final n. ipopt s: the solve call only (setup s: CasADi graph and nlpsol set-up, first "
+        "call). dJ: |J′ ours − J′ other| / |J′ other|."
+    )
+
+
+if __name__ == "__main__":
+    main()
