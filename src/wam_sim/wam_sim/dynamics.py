@@ -124,12 +124,18 @@ class ContactDynamics:
         gap, rate = contacts.gap, contacts.gap_rate
         touching = [i for i in range(len(gap)) if gap[i] <= TOUCH_TOLERANCE]
         self.approaching = any(rate[i] < -SEPARATION_RATE for i in touching)
-        a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         if not touching:
-            return a_free
+            return pin.aba(self.model, self.data, q, v, tau).copy()
         rows, drift = contacts.rows, self.stabilised_drift()
         if len(touching) < len(gap):
             rows, drift = rows[touching], drift[touching]
+        # Usually every touching contact pushes: then the bilateral KKT solution (Pinocchio's
+        # forwardDynamics, one C++ call) is the complementarity solution. Otherwise solve the LCP.
+        a = pin.forwardDynamics(self.model, self.data, q, v, tau, rows, drift, 0.0)
+        if np.all(self.data.lambda_c >= 0.0):
+            self.forces[touching] = self.data.lambda_c
+            return a.copy()
+        a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
         lam = solve_unilateral(rows @ HinvG, rows @ a_free + drift)
         self.forces[touching] = lam
