@@ -46,7 +46,7 @@ def malformed_requests() -> list[tuple[str, InterpolateOrientation.Request, str]
         ("times not increasing", galileo_request(times=[0.0, 0.5, 0.5]), "times: not strictly"),
         ("nan time", galileo_request(times=[0.0, math.nan, 1.0]), "times[1]: not a finite"),
         ("inf velocity", galileo_request(final_angular_velocity=Vector3(x=math.inf)),
-         "final_angular_velocity: not finite"),
+         "final_angular_velocity[0]: not a finite"),
         ("nan quaternion", galileo_request(orientations=[q[0], Quaternion(x=math.nan), q[2]]),
          "orientations[1]: not finite"),
         ("non-unit quaternion", galileo_request(orientations=[q[0], scaled(q[1], 0.5), q[2]]),

@@ -8,7 +8,6 @@ published on /diagnostics. Angular velocities are world-frame (ξ = hat(ω) R, E
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -21,6 +20,7 @@ from wam_description.names import INTERPOLATE_ORIENTATION_SERVICE
 from wam_description.node_support import publish_rejections_periodically, run_node
 from wam_description.parameters import declare_defaults
 from wam_description.rejections import InputError, RejectionCounter
+from wam_description.validation import finite_vector
 from wam_interfaces.srv import InterpolateOrientation
 from wam_interp.charts import CHARTS
 from wam_interp.interpolation import RollingInterpolator
@@ -34,19 +34,8 @@ PARAMETER_RANGES = {
 }
 
 
-def _finite(name: str, values: Sequence[float]) -> NDArray:
-    array = np.asarray(values, dtype=float)
-    bad = np.flatnonzero(~np.isfinite(array))
-    if bad.size:
-        raise InputError(f"{name}[{bad[0]}]: not a finite number")
-    return array
-
-
 def _vector(name: str, v: Vector3) -> NDArray:
-    values = [v.x, v.y, v.z]
-    if not all(math.isfinite(x) for x in values):
-        raise InputError(f"{name}: not finite")
-    return np.array(values)
+    return finite_vector(name, [v.x, v.y, v.z])
 
 
 def keyframe_rotations(quaternions: Sequence[Quaternion], tolerance: float) -> Rotation:
@@ -66,7 +55,7 @@ def keyframe_rotations(quaternions: Sequence[Quaternion], tolerance: float) -> R
 def knot_times(times: Sequence[float], count: int) -> NDArray:
     if len(times) != count:
         raise InputError(f"times: {len(times)} times for {count} orientations")
-    t = _finite("times", times)
+    t = finite_vector("times", times)
     if np.any(np.diff(t) <= 0.0):
         raise InputError("times: not strictly increasing")
     return t
@@ -75,7 +64,7 @@ def knot_times(times: Sequence[float], count: int) -> NDArray:
 def sample_times(samples: Sequence[float], knots: NDArray, limit: int) -> NDArray:
     if len(samples) > limit:
         raise InputError(f"sample_times: {len(samples)} samples exceed max_sample_times={limit}")
-    t = _finite("sample_times", samples)
+    t = finite_vector("sample_times", samples)
     outside = np.flatnonzero((t < knots[0]) | (t > knots[-1]))
     if outside.size:
         k = outside[0]

@@ -48,6 +48,7 @@ from wam_description.node_support import (
 )
 from wam_description.parameters import declare_defaults
 from wam_description.rejections import InputError, RejectionCounter
+from wam_description.validation import positive
 from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
@@ -68,10 +69,7 @@ RECEIVED = QoSProfile(
 
 
 def _positive(p: dict[str, Any], name: str) -> float:
-    value = float(p[name])
-    if not (np.isfinite(value) and value > 0.0):
-        raise InputError(f"parameter {name} must be > 0, got {p[name]}")
-    return value
+    return positive(f"parameter {name}", float(p[name]))
 
 
 def config_from_parameters(p: dict[str, Any]) -> SimulatorConfig:

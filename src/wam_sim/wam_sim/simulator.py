@@ -17,6 +17,7 @@ import numpy as np
 from wam_description.model import shared_model
 from wam_description.rejections import InputError
 from wam_description.transmission import wam_transmission
+from wam_description.validation import finite_vector
 from wam_sim.actuators import Actuators, JointFriction, TorqueRipple
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
 from wam_sim.dynamics import ContactDynamics, Integrator, Sample, model_with_gravity
@@ -74,15 +75,6 @@ class CycleTruth:
     contact_normals: np.ndarray
 
 
-def _vector(values, n: int, name: str) -> np.ndarray:
-    array = np.asarray(values, dtype=float)
-    if array.shape != (n,):
-        raise InputError(f"{name} needs {n} values, got {array.size}")
-    if not np.all(np.isfinite(array)):
-        raise InputError(f"{name} must be finite, got {array.tolist()}")
-    return array
-
-
 class Simulator:
     """The WAM in its environment, stepped one control period at a time."""
 
@@ -95,7 +87,7 @@ class Simulator:
         nq = self.wam.nq
         self.friction = JointFriction(
             config.viscous_friction_scale * self.wam.model.damping,
-            _vector(config.coulomb_friction, nq, "coulomb_friction"),
+            finite_vector("coulomb_friction", config.coulomb_friction, nq),
             config.coulomb_smoothing_speed,
         )
         stops = JointStops(
@@ -110,14 +102,14 @@ class Simulator:
             self.transmission.current_limit,
             config.command_limit,
             config.ripple,
-            _vector(config.torque_noise_std, nq, "torque_noise_std"),
+            finite_vector("torque_noise_std", config.torque_noise_std, nq),
             self._torque_rng,
         )
         self.force_sensor = ForceSensor(
             self.model,
             config.payload,
-            _vector(config.sensor_bias, 6, "sensor_bias"),
-            _vector(config.sensor_noise_std, 6, "sensor_noise_std"),
+            finite_vector("sensor_bias", config.sensor_bias, 6),
+            finite_vector("sensor_noise_std", config.sensor_noise_std, 6),
             self._sensor_rng,
         )
         self.disturbances = Disturbances()
@@ -184,8 +176,12 @@ class Simulator:
         the noise streams from the seed, so runs after a reset repeat exactly.
         """
         nq = self.wam.nq
-        q = _vector(positions, nq, "joint_positions")
-        v = np.zeros(nq) if len(velocities) == 0 else _vector(velocities, nq, "joint_velocities")
+        q = finite_vector("joint_positions", positions, nq)
+        v = (
+            np.zeros(nq)
+            if len(velocities) == 0
+            else finite_vector("joint_velocities", velocities, nq)
+        )
         if np.any(np.abs(v) > self.wam.velocity_limit):
             raise InputError(f"joint_velocities {v.tolist()} exceed {self.wam.velocity_limit}")
         contacts = self.dynamics.contacts

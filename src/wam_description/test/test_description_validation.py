@@ -1,0 +1,37 @@
+"""Shared input checks name the field and the problem."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wam_description.rejections import InputError
+from wam_description.validation import finite_vector, non_negative, positive
+
+
+def test_finite_vector_accepts_and_converts():
+    assert np.array_equal(finite_vector("q", [1, 2.5], 2), [1.0, 2.5])
+
+
+@pytest.mark.parametrize(
+    ("values", "size", "message"),
+    [
+        ([1.0, math.nan], 2, r"q\[1\]: not a finite number \(nan\)"),
+        ([1.0, math.inf, 2.0], None, r"q\[1\]: not a finite number \(inf\)"),
+        ([1.0], 4, "q: 1 values, expected 4"),
+        ([[1.0, 2.0]], None, "q: expected a list of numbers"),
+    ],
+)
+def test_finite_vector_rejects_by_name(values, size, message):
+    with pytest.raises(InputError, match=message):
+        finite_vector("q", values, size)
+
+
+def test_scalar_checks():
+    assert positive("T", 2) == 2.0
+    assert non_negative("w", 0.0) == 0.0
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(InputError, match="T: must be a finite number > 0"):
+            positive("T", bad)
+    with pytest.raises(InputError, match="w: must be a finite number >= 0"):
+        non_negative("w", -1e-9)
