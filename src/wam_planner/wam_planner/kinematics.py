@@ -13,6 +13,7 @@ products. o is the z axis of the tip frame, along the forearm (link 4's z axis, 
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from typing import NamedTuple
 
 import numpy as np
@@ -21,6 +22,8 @@ from numpy.typing import NDArray
 
 from wam_description import names
 from wam_description.model import LOCAL_WORLD_ALIGNED, WamModel
+
+RECENT_RESULTS = 4  # evaluations WamKinematics keeps
 
 
 class TipKinematics(NamedTuple):
@@ -63,6 +66,7 @@ class WamKinematics:
         self.data = model.create_data()
         self.frame = model.frame_id(frame)
         self.nq = model.nq
+        self._recent: OrderedDict[tuple[bytes, bool], TipKinematics] = OrderedDict()
 
     def position(self, q: NDArray) -> NDArray:
         """p(q) for a batch (N, q) → (N, 3)."""
@@ -87,10 +91,22 @@ class WamKinematics:
         return p, jac, axes, axis
 
     def evaluate(self, q: NDArray, third_order: bool = False) -> TipKinematics:
-        """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``."""
-        p, jac, axes, o = self.first_order(np.asarray(q, dtype=float))
+        """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``.
+
+        The last few results are kept (read-only): Newton's line search evaluates the
+        constraints and the cost terms at the same knots more than once.
+        """
+        q = np.ascontiguousarray(q, dtype=float)
+        key = (q.tobytes() + np.asarray(q.shape).tobytes(), third_order)
+        if key in self._recent:
+            return self._recent[key]
+        p, jac, axes, o = self.first_order(q)
         hessian = _raise_order(axes, jac, 2)
         third = _raise_order(axes, hessian, 3) if third_order else None
-        o_jac = np.cross(axes, o[:, None, :]).transpose(0, 2, 1)
+        o_jac = _cross(axes, o[:, None, :]).transpose(0, 2, 1)
         o_hess = _raise_order(axes, o_jac, 2)
-        return TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)
+        result = TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)
+        self._recent[key] = result
+        if len(self._recent) > RECENT_RESULTS:
+            self._recent.popitem(last=False)
+        return result

@@ -459,10 +459,15 @@ def newton_solve(
 
 
 def _barrier_schedule(settings: NewtonSettings) -> list[float]:
-    """τ from ``barrier_initial`` down to ``barrier_final`` by ``barrier_decrease`` (Eq. 2.4.7)."""
+    """τ from ``barrier_initial`` to ``barrier_final`` (Eq. 2.4.7), superlinearly.
+
+    τ ← max(τ_final, min(κ τ, τ^1.5)) with κ = ``barrier_decrease``, the update of
+    Wächter & Biegler (2006, Eq. 7): geometric while τ is large, faster near the end.
+    """
     schedule = [settings.barrier_initial]
-    while schedule[-1] * settings.barrier_decrease >= settings.barrier_final * (1 - 1e-12):
-        schedule.append(schedule[-1] * settings.barrier_decrease)
+    while schedule[-1] > settings.barrier_final * (1 + 1e-12):
+        tau = schedule[-1]
+        schedule.append(max(settings.barrier_final, min(settings.barrier_decrease * tau, tau**1.5)))
     return schedule
 
 
