@@ -3,15 +3,15 @@
     python benchmarks/bench_planner.py [--partitions 16 32 64 128 256] [--repeats 3]
                                        [--slsqp-max 128]
 
-For each n, all three solve the identical discretized problem (Eqs. 2.3.14–2.3.29 for
-Eq. 2.5.8 on the sphere, joint limits on) from the same initial curve (straight joint-space
-knots moved onto the sphere at A2.2's first n, linearly interpolated): our banded Newton
-with A2.2 (:func:`wam_planner.newton.solve`), IPOPT through CasADi (exact Hessian; its symbolic
-set-up is timed separately) and SLSQP with our exact gradients. It prints the solve times
-(best of ``--repeats``, measured in one run) as ratios, the iteration counts, our time per
-Newton iteration at the final n (and per knot, to show the linear growth), and the relative
-cost differences. SLSQP (dense) is skipped above ``--slsqp-max``. Not a test: timings depend
-on the machine.
+For each n, all solve the identical discretized problem (Eqs. 2.3.14–2.3.29 for Eq. 2.5.8
+on the sphere, joint limits on) from the same initial curve (straight joint-space knots
+moved onto the sphere at A2.2's first n, linearly interpolated): our banded Newton with
+A2.2 (:func:`wam_planner.newton.solve`) and without it (Newton at the final n only), IPOPT
+through CasADi (exact Hessian; its symbolic set-up is timed separately) and SLSQP with our
+exact gradients. It prints the solve times (best of ``--repeats``, measured in one run) and
+their ratios, the iteration counts, our time per Newton iteration at the final n (and per
+n, to show the at most linear growth), and the relative cost differences. SLSQP (dense) is
+skipped above ``--slsqp-max``. Not a test: timings depend on the machine.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from wam_description.model import shared_model
 from wam_planner.discretization import Discretization
 from wam_planner.examples import example_2_3
 from wam_planner.ipopt_reference import solve_with_ipopt
-from wam_planner.newton import partition_schedule, solve
+from wam_planner.newton import NewtonSettings, partition_schedule, solve
 from wam_planner.planner import Planner
 
 
@@ -82,56 +82,55 @@ def main() -> None:
     start = planner.project(example_2_3.START_SEED, sphere)
     goal = planner.project(example_2_3.GOAL_SEED, sphere)
     print(f"Example 2.3: start {np.round(start, 4).tolist()}, goal {np.round(goal, 4).tolist()}")
-    header = (
-        f"{'n':>4} {'ours s':>8} {'it':>4} {'ms/it':>7} {'us/it/n':>8} {'ipopt s':>8} "
-        f"{'setup s':>8} {'it':>4} {'ours/ip':>8} {'slsqp s':>8} {'it':>4} {'ours/sq':>8} "
-        f"{'dJ ipopt':>9} {'dJ slsqp':>9}"
-    )
-    print(header)
-    for n in args.partitions:
-        request = example_2_3.plan_request(start, goal, n)
-        problem = planner.problem(request)
-        first = Discretization(problem, partition_schedule(n, 8)[0])
-        curve = interp1d(
-            first.times,
-            np.vstack([start, planner.initial_guess(problem, sphere)(first.times[1:-1]), goal]),
-            axis=0,
-        )
-        ours_time, ours = best_of(
-            args.repeats, lambda p=problem, c=curve, n=n: solve(p, n, initial_guess=c)
-        )
-        final = [r for r in ours.log if r.partitions == n and r.step > 0]
-        per_iteration = float(np.mean([r.seconds for r in final]))
-        guess = curve(Discretization(problem, n).times[1:-1])
-        runs = []
-        for _ in range(args.repeats):
-            started = time.perf_counter()
-            runs.append((solve_with_ipopt(model, request, guess), time.perf_counter() - started))
-        ipopt = runs[-1][0]
-        ipopt_time = min(run.seconds for run, _ in runs)
-        setup = runs[0][1] - runs[0][0].seconds
-        ipopt_diff = abs(ours.cost - ipopt.cost) / abs(ipopt.cost)
-        line = (
-            f"{n:4d} {ours_time:8.3f} {ours.iterations:4d} {1e3 * per_iteration:7.2f} "
-            f"{1e6 * per_iteration / n:8.1f} {ipopt_time:8.3f} {setup:8.3f} {ipopt.iterations:4d} "
-            f"{ours_time / ipopt_time:8.2f} "
-        )
-        if n <= args.slsqp_max:
-            slsqp_time, reference = best_of(
-                1, lambda p=problem, g=guess, n=n: slsqp(p, n, g, model.lower, model.upper)
-            )
-            slsqp_diff = abs(ours.cost - reference.fun) / abs(reference.fun)
-            line += (
-                f"{slsqp_time:8.3f} {reference.nit:4d} {ours_time / slsqp_time:8.3f} "
-                f"{ipopt_diff:9.1e} {slsqp_diff:9.1e}"
-            )
-        else:
-            line += f"{'skipped':>8} {'':>4} {'':>8} {ipopt_diff:9.1e} {'':>9}"
-        print(line, flush=True)
     print(
-        "ours: A2.2 from n=8 doubling, total Newton iterations over all levels; ms/it at the "
-        "final n. ipopt s: the solve call only (setup s: CasADi graph and nlpsol set-up, first "
-        "call). dJ: |J′ ours − J′ other| / |J′ other|."
+        f"{'n':>4} {'ours s':>7} {'it':>3} {'direct s':>8} {'it':>3} {'ms/it':>6} {'us/it/n':>7} "
+        f"{'ipopt s':>7} {'setup s':>7} {'it':>3} {'ours/ip':>7} {'dir/ip':>6} {'slsqp s':>7} "
+        f"{'it':>4} {'ours/sq':>7} {'dJ ipopt':>8} {'dJ slsqp':>8}"
+    )
+    for n in args.partitions:
+        print(row(n, args, model, planner, start, goal), flush=True)
+    print(
+        "ours: A2.2 from n=8 doubling, Newton iterations over all levels; direct: Newton at the "
+        "final n only (no A2.2), ms/it its mean time per iteration.\nipopt s: the solve call "
+        "only (setup s: CasADi graph and nlpsol set-up, first call). "
+        "dJ: |J′ ours − J′ other| / |J′ other|."
+    )
+
+
+def row(n: int, args, model, planner: Planner, start: np.ndarray, goal: np.ndarray) -> str:
+    """One line of the table: the three solvers on the problem with n partitions."""
+    sphere = example_2_3.sphere()
+    request = example_2_3.plan_request(start, goal, n)
+    problem = planner.problem(request)
+    first = Discretization(problem, partition_schedule(n, 8)[0])
+    knots = planner.initial_guess(problem, sphere)(first.times[1:-1])
+    curve = interp1d(first.times, np.vstack([start, knots, goal]), axis=0)
+    direct_settings = NewtonSettings(initial_partitions=n)
+    ours_time, ours = best_of(args.repeats, lambda: solve(problem, n, initial_guess=curve))
+    direct_time, direct = best_of(
+        args.repeats, lambda: solve(problem, n, direct_settings, initial_guess=curve)
+    )
+    per_iteration = float(np.mean([r.seconds for r in direct.log if r.step > 0]))
+    guess = curve(Discretization(problem, n).times[1:-1])
+    started = time.perf_counter()
+    runs = [solve_with_ipopt(model, request, guess)]
+    setup = time.perf_counter() - started - runs[0].seconds
+    runs += [solve_with_ipopt(model, request, guess) for _ in range(args.repeats - 1)]
+    ipopt_time = min(run.seconds for run in runs)
+    line = (
+        f"{n:4d} {ours_time:7.3f} {ours.iterations:3d} {direct_time:8.3f} "
+        f"{direct.iterations:3d} {1e3 * per_iteration:6.2f} {1e6 * per_iteration / n:7.1f} "
+        f"{ipopt_time:7.3f} {setup:7.3f} {runs[-1].iterations:3d} "
+        f"{ours_time / ipopt_time:7.2f} {direct_time / ipopt_time:6.2f} "
+    )
+    ipopt_diff = abs(ours.cost - runs[-1].cost) / abs(runs[-1].cost)
+    if n > args.slsqp_max:
+        return line + f"{'skipped':>7} {'':>4} {'':>7} {ipopt_diff:8.1e}"
+    slsqp_time, reference = best_of(1, lambda: slsqp(problem, n, guess, model.lower, model.upper))
+    slsqp_diff = abs(ours.cost - reference.fun) / abs(reference.fun)
+    return line + (
+        f"{slsqp_time:7.2f} {reference.nit:4d} {ours_time / slsqp_time:7.3f} "
+        f"{ipopt_diff:8.1e} {slsqp_diff:8.1e}"
     )
 
 
