@@ -18,7 +18,6 @@ Plain Python (no rclpy): ``planner_node`` passes the fields of
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -26,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from wam_description.rejections import InputError
+from wam_description.validation import finite_vector, non_negative, positive
 from wam_planner.planner import Planner, PlanRequest, Weights
 from wam_planner.projection import ProjectionError
 from wam_planner.surfaces import Plane, Sphere
@@ -68,22 +68,10 @@ class RequestFields:
     sample_period: float
 
 
-def _vector(name: str, values: Sequence[float], size: int, empty_is_zero: bool = False) -> NDArray:
+def _joint_vector(name: str, values: Sequence[float], size: int, empty_is_zero=False) -> NDArray:
     if empty_is_zero and len(values) == 0:
         return np.zeros(size)
-    if len(values) != size:
-        raise InputError(f"{name}: {len(values)} values, expected {size} (one per joint)")
-    array = np.asarray(values, dtype=float)
-    bad = np.flatnonzero(~np.isfinite(array))
-    if bad.size:
-        raise InputError(f"{name}[{bad[0]}]: not a finite number")
-    return array
-
-
-def _positive(name: str, value: float) -> float:
-    if not (math.isfinite(value) and value > 0.0):
-        raise InputError(f"{name}: must be a finite number > 0, got {value}")
-    return float(value)
+    return finite_vector(name, values, size)
 
 
 def surface(name: str, parameters: Sequence[float], normal_tolerance: float):
@@ -95,11 +83,11 @@ def surface(name: str, parameters: Sequence[float], normal_tolerance: float):
         raise InputError(
             f"constraint_parameters: {len(parameters)} values for {name!r}, expected {expected}"
         )
-    values = _vector("constraint_parameters", parameters, expected)
+    values = finite_vector("constraint_parameters", parameters, expected)
     if name == "none":
         return None
     if name == "sphere":
-        return Sphere(values[:3], _positive("constraint_parameters[3] (radius)", values[3]))
+        return Sphere(values[:3], positive("constraint_parameters[3] (radius)", values[3]))
     length = float(np.linalg.norm(values[:3]))
     if abs(length - 1.0) > normal_tolerance:
         raise InputError(f"constraint_parameters: plane normal has length {length:.6g}, not 1")
@@ -114,8 +102,7 @@ def weights(fields: RequestFields) -> Weights:
         "joint_acceleration_weight": fields.joint_acceleration_weight,
     }
     for name, value in values.items():
-        if not (math.isfinite(value) and value >= 0.0):
-            raise InputError(f"{name}: must be a finite number ≥ 0, got {value}")
+        non_negative(name, value)
     if fields.joint_speed_weight == 0.0 and fields.joint_acceleration_weight == 0.0:
         raise InputError("joint_speed_weight, joint_acceleration_weight: at least one must be > 0")
     return Weights(*values.values())
@@ -160,13 +147,13 @@ def plan_request(fields: RequestFields, planner: Planner, limits: RequestLimits)
     """Validate ``fields`` for ``planner``'s model; raise :class:`InputError` on any problem."""
     model = planner.model
     nq = model.nq
-    start = _vector("start_positions", fields.start_positions, nq)
-    goal = _vector("goal_positions", fields.goal_positions, nq)
-    v0 = _vector("start_velocities", fields.start_velocities, nq, empty_is_zero=True)
-    vn = _vector("goal_velocities", fields.goal_velocities, nq, empty_is_zero=True)
-    duration = _positive("duration", fields.duration)
+    start = _joint_vector("start_positions", fields.start_positions, nq)
+    goal = _joint_vector("goal_positions", fields.goal_positions, nq)
+    v0 = _joint_vector("start_velocities", fields.start_velocities, nq, empty_is_zero=True)
+    vn = _joint_vector("goal_velocities", fields.goal_velocities, nq, empty_is_zero=True)
+    duration = positive("duration", fields.duration)
     period = fields.sample_period or limits.default_sample_period
-    period = _positive("sample_period", period)
+    period = positive("sample_period", period)
     if duration / period > limits.max_samples:
         raise InputError(
             f"sample_period: {period} s gives {duration / period:.0f} samples over "
