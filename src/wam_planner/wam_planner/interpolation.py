@@ -25,6 +25,8 @@ from wam_interp.sphere import SphereInterpolator
 from wam_planner.kinematics import WamKinematics
 from wam_planner.surfaces import Plane, Sphere
 
+HALVINGS = 10  # step halvings per Newton–Raphson iteration of Eq. 2.4.10
+
 
 class InterpolationError(RuntimeError):
     """The Newton–Raphson correction of Eq. 2.4.10 did not reach its tolerance."""
@@ -63,6 +65,40 @@ def surface_path(
     )
 
 
+def _newton_raphson(
+    kinematics: WamKinematics, q: NDArray, p: NDArray, tolerance: float, max_iterations: int
+) -> NDArray:
+    """Eq. 2.4.10 at every sample: q ← q + δ J′(q)†(p − κₚ(q)), until ‖p − κₚ(q)‖ ≤ tolerance.
+
+    δ = 1 (the thesis' step) unless it does not reduce a sample's distance; then δ is halved
+    for that sample (near a singular configuration the full step can overshoot).
+    """
+    position = kinematics.position(q)
+    distance = np.linalg.norm(p - position, axis=1)
+    for _ in range(max_iterations):
+        if np.max(distance) <= tolerance:
+            return q
+        _, jac, _, _ = kinematics.first_order(q)
+        step = np.einsum("kqi,ki->kq", np.linalg.pinv(jac), p - position)
+        length = np.ones(len(q))
+        for _ in range(HALVINGS):
+            trial = q + length[:, None] * step
+            trial_distance = np.linalg.norm(p - kinematics.position(trial), axis=1)
+            worse = (trial_distance >= distance) & (distance > tolerance)
+            if not np.any(worse):
+                break
+            length[worse] *= 0.5
+        q = np.where(worse[:, None], q, trial)
+        position = kinematics.position(q)
+        distance = np.linalg.norm(p - position, axis=1)
+    if np.max(distance) <= tolerance:
+        return q
+    raise InterpolationError(
+        f"Eq. 2.4.10 correction left {np.max(distance):.3g} m after {max_iterations} "
+        "iterations (too few knots, or the path crosses a singular configuration?)"
+    )
+
+
 def interpolate(
     kinematics: WamKinematics,
     surface: Plane | Sphere | None,
@@ -83,17 +119,7 @@ def interpolate(
     p, pd, pdd = surface_path(
         surface, kinematics.position(knots), times, jac0[0] @ xi0, jac0[1] @ xin, t
     )
-    for _ in range(max_iterations):
-        position, jac, _, _ = kinematics.first_order(q)
-        error = p - position
-        if np.max(np.linalg.norm(error, axis=1)) <= tolerance:
-            break
-        q = q + np.einsum("kqi,ki->kq", np.linalg.pinv(jac), error)
-    else:
-        raise InterpolationError(
-            f"Eq. 2.4.10 correction left {np.max(np.linalg.norm(error, axis=1)):.3g} m "
-            f"after {max_iterations} iterations (too few knots?)"
-        )
+    q = _newton_raphson(kinematics, q, p, tolerance, max_iterations)
     kin = kinematics.evaluate(q)
     pinv = np.linalg.pinv(kin.jacobian)
     qd = qd + np.einsum("kqi,ki->kq", pinv, pd - np.einsum("kiq,kq->ki", kin.jacobian, qd))
