@@ -7,8 +7,9 @@ the joint velocity limits, stretches time linearly (:mod:`wam_planner.time_scali
 
 The thesis leaves the initial guess open. When Newton's method does not converge from the
 straight-line guess, the planner continues on the problem data: it solves with the alignment
-weight of Eq. 2.5.9 scaled by ``continuation`` (0.1, 0.3: closer to the convex speed terms)
-and starts each next solve from the previous knots, ending with the requested weights.
+weight of Eq. 2.5.9 scaled down and the joint-space weights β, γ scaled up (``continuation``:
+(0.1, 100), (0.3, 10), i.e. a better conditioned, nearly convex problem first) and starts
+each next solve from the previous knots, ending with the requested weights.
 """
 
 from __future__ import annotations
@@ -67,7 +68,8 @@ class PlannerSettings:
     interpolation_tolerance: float = 1e-9  # m, Eq. 2.4.10 stopping distance
     interpolation_iterations: int = 20
     limit_margin: float = 1e-6  # rad, the initial guess stays this far inside the limits
-    continuation: tuple[float, ...] = (0.1, 0.3)  # alignment-weight factors of the fallback
+    # (alignment factor, β and γ factor) of the fallback's stages before the requested weights
+    continuation: tuple[tuple[float, float], ...] = ((0.1, 100.0), (0.3, 10.0))
     velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
     time_scaling_rounds: int = 5
     time_scaling_margin: float = 1e-3  # stretch this much beyond the factor the samples need
@@ -139,19 +141,23 @@ class Planner:
         try:
             return solve(problem, request.partitions, self.settings.newton, guess)
         except ConvergenceError as direct:
-            if request.surface is None or not request.weights.alignment:
-                raise
             try:
                 return self._continuation(request, guess)
             except ConvergenceError as error:
                 raise ConvergenceError(
-                    f"{direct}; continuation in the alignment weight also failed: {error}"
+                    f"{direct}; continuation in the weights also failed: {error}"
                 ) from error
 
     def _continuation(self, request: PlanRequest, guess) -> Solution:
-        """Solve with the alignment weight scaled by each factor, warm-starting the next."""
-        for factor in (*self.settings.continuation, 1.0):
-            weights = replace(request.weights, alignment=factor * request.weights.alignment)
+        """Solve with the scaled weights of each stage, warm-starting the next from its knots."""
+        w = request.weights
+        for alignment, joint in (*self.settings.continuation, (1.0, 1.0)):
+            weights = replace(
+                w,
+                alignment=alignment * w.alignment,
+                joint_speed=joint * w.joint_speed,
+                joint_acceleration=joint * w.joint_acceleration,
+            )
             problem = self.problem(replace(request, weights=weights))
             solution = solve(problem, request.partitions, self.settings.newton, guess)
             guess = interp1d(solution.times, solution.knots, axis=0)
