@@ -66,9 +66,16 @@ def _surface_terms(surface: Plane | Sphere, p: ca.SX, o: ca.SX) -> tuple[ca.SX, 
 
 
 def solve_with_ipopt(
-    model: WamModel, request: PlanRequest, guess: NDArray, tolerance: float = 1e-10
+    model: WamModel,
+    request: PlanRequest,
+    guess: NDArray,
+    tolerance: float = 1e-10,
+    limits: tuple[NDArray, NDArray] | None = None,
 ) -> IpoptResult:
-    """Solve P2.6 for ``request`` on its ``partitions`` from interior knots ``guess``."""
+    """Solve P2.6 for ``request`` on its ``partitions`` from interior knots ``guess``.
+
+    ``limits`` (lower, upper) replace the model's joint limits when given.
+    """
     n, nq = request.partitions, model.nq
     h = request.duration / n
     w = request.weights
@@ -104,7 +111,8 @@ def solve_with_ipopt(
         cost += weight * term
     bounds = {}
     if request.enforce_joint_limits:
-        bounds = {"lbx": np.tile(model.lower, n - 1), "ubx": np.tile(model.upper, n - 1)}
+        lower, upper = limits or (model.lower, model.upper)
+        bounds = {"lbx": np.tile(lower, n - 1), "ubx": np.tile(upper, n - 1)}
     solver = ca.nlpsol(
         "p26",
         "ipopt",
