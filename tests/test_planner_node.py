@@ -115,3 +115,13 @@ def test_no_convergence_is_reported(start_node, service_caller):
     assert not reply.success
     assert "planning failed: no convergence within 1 Newton iterations" in reply.message
     assert "residual ‖∇J̃′‖ = " in reply.message
+
+
+def test_bad_parameters_stop_the_node_with_one_line(start_node):
+    for argument, expected in (
+        ("payload:=anvil", "error: parameter payload: unknown payload 'anvil'"),
+        ("newton_tolerance:=0.5", "error: parameter newton_tolerance: 0.5 outside"),
+    ):
+        node = start_node("wam_planner", "planner_node", "--ros-args", "-p", argument)
+        assert node.process.wait(30) == 2
+        assert expected in node.output() and "Traceback" not in node.output()

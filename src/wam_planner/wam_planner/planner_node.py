@@ -101,7 +101,11 @@ class PlannerNode(Node):
             interpolation_tolerance=p["interpolation_tolerance"],
             velocity_limit_fraction=p["velocity_limit_fraction"],
         )
-        self.planner = Planner(shared_model(p["payload"]), settings)
+        try:
+            model = shared_model(p["payload"])
+        except ValueError as err:
+            raise InputError(f"parameter payload: {err}") from None
+        self.planner = Planner(model, settings)
         self.rejections = RejectionCounter()
         publish_rejections_periodically(self, self.rejections, p["diagnostics_period"])
         self.create_service(
