@@ -9,9 +9,11 @@ On the grid t_k = t₀ + k h (Eq. 2.3.6) with midpoints t*_k = t_k + h/2 (Eq. 2.
 * the multiplier terms h Σ_{k=1}^{n−1} μ_{i,k} Cᵢ(y_k) (Eq. 2.3.29), one μ per constraint
   per interior knot; the boundary points are fixed and must satisfy the constraints.
 
-The unknowns are the interior knots y₁ … y_{n−1}. Each stencil is a fixed sparse linear map
-S from the unknowns to the stacked arguments of a term, so the gradient is Sᵀ g and the
-Hessian Sᵀ blockdiag(Hₖ) S: banded, with O(n) non-zeros and O(n) assembly cost.
+The unknowns are the interior knots y₁ … y_{n−1}. Each term k reads the w consecutive knots
+of its stencil (w = 2 for L₁, 3 for L₂) through a fixed local map Tₖ (rows of 𝒜, ℬ or of the
+identity and 𝒞), so its gradient in those knots is Tₖᵀgₖ and its Hessian TₖᵀHₖTₖ. Summed
+over k, the Hessian is block-banded (block (k, k+d) non-zero for d < w only): O(n) non-zeros
+and O(n) assembly cost, stored by blocks without a sparse-matrix round trip.
 """
 
 from __future__ import annotations
@@ -19,7 +21,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from wam_planner.problem import (
@@ -30,6 +31,8 @@ from wam_planner.problem import (
     sum_derivatives,
 )
 
+BLOCK_BAND = 3  # block diagonals of the Hessian: the L₂ stencil couples y_{k−1}, y_k, y_{k+1}
+
 
 class KnotConstraints(NamedTuple):
     """Constraints at the interior knots: values (n−1, m), gradients (n−1, m, p), Hessians."""
@@ -39,58 +42,86 @@ class KnotConstraints(NamedTuple):
     hessian: NDArray
 
 
+class BlockBand(NamedTuple):
+    """A symmetric block-banded matrix by its upper blocks: blocks[k, d] = block (k, k+d)."""
+
+    blocks: NDArray  # (n−1, BLOCK_BAND, p, p); rows past the last knot are zero
+
+    def toarray(self) -> NDArray:
+        """The dense matrix (for checks; Newton's method uses the blocks)."""
+        count, band, p, _ = self.blocks.shape
+        dense = np.zeros((count * p, count * p))
+        for k in range(count):
+            for d in range(min(band, count - k)):
+                block = self.blocks[k, d]
+                dense[k * p : (k + 1) * p, (k + d) * p : (k + d + 1) * p] = block
+                dense[(k + d) * p : (k + d + 1) * p, k * p : (k + 1) * p] = block.T
+        return dense
+
+
 class Evaluation(NamedTuple):
-    """J′ without multiplier terms, its gradient and sparse Hessian, and the constraints."""
+    """J′ without multiplier terms, its gradient and block-banded Hessian, the constraints."""
 
     cost: float
     gradient: NDArray
-    hessian: sp.csr_matrix
+    hessian: BlockBand
     equalities: KnotConstraints
     inequalities: KnotConstraints
 
 
-def _difference_matrices(n: int, h: float) -> tuple[sp.csr_matrix, sp.csr_matrix, sp.csr_matrix]:
-    """𝒜, ℬ ∈ ℝ^{n×(n+1)} and 𝒞 ∈ ℝ^{(n+1)×(n+1)} of Eqs. 2.3.20–2.3.22."""
-    a = sp.diags([0.5, 0.5], [0, 1], shape=(n, n + 1))
-    b = sp.diags([-1.0 / h, 1.0 / h], [0, 1], shape=(n, n + 1))
-    c = sp.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(n + 1, n + 1)).tolil()
-    c[0, :2] = [-2.0, 2.0]
-    c[n, n - 1 :] = [2.0, -2.0]
-    return a.tocsr(), b.tocsr(), (c / h**2).tocsr()
-
-
-def _block_diagonal(blocks: NDArray) -> sp.bsr_matrix:
-    """Block-diagonal sparse matrix from (N, b, b) blocks."""
-    count = blocks.shape[0]
-    return sp.bsr_matrix(
-        (blocks, np.arange(count), np.arange(count + 1)),
-        shape=(count * blocks.shape[1], count * blocks.shape[2]),
-    )
-
-
 class _Stencil:
-    """z = S x + z_offset for the stacked term arguments (y, ẏ) or (y, ÿ), x the unknowns."""
+    """zₖ = Tₖ (y_{first+k}, …, y_{first+k+w−1}) + offsetₖ, the arguments (y, ẏ) or (y, ÿ).
 
-    def __init__(self, full: sp.spmatrix, offset: NDArray, problem: VariationalProblem, n: int):
-        p = problem.dimension
-        full = full.tocsc()
-        interior = full[:, p : n * p]
-        self.matrix = interior.tocsr()
-        self.transpose = interior.T.tocsr()
-        boundary = full[:, :p] @ problem.y0 + full[:, n * p :] @ problem.yn
-        self.offset = boundary + offset
-        self.p = p
+    ``local`` (N, 2p, wp) holds the Tₖ; knots are indexed with one padding row on each side
+    (the knots −1 and n+1, with zero coefficients), so every stencil has w knots.
+    """
 
-    def arguments(self, x: NDArray) -> tuple[NDArray, NDArray]:
-        z = (self.matrix @ x + self.offset).reshape(-1, 2 * self.p)
+    def __init__(self, local: NDArray, first: int, offset: NDArray) -> None:
+        self.local, self.offset = local, offset
+        self.start = first + 1  # padded index of the first term's first knot
+        self.count, self.width = local.shape[0], local.shape[2] // (local.shape[1] // 2)
+        self.p = local.shape[1] // 2
+
+    def _rows(self, e: int) -> slice:
+        return slice(self.start + e, self.start + e + self.count)
+
+    def arguments(self, padded: NDArray) -> tuple[NDArray, NDArray]:
+        window = np.concatenate([padded[self._rows(e)] for e in range(self.width)], axis=1)
+        z = np.einsum("kab,kb->ka", self.local, window) + self.offset
         return z[:, : self.p], z[:, self.p :]
 
-    def assemble(self, d: Derivatives, weights: NDArray) -> tuple[float, NDArray, sp.csr_matrix]:
-        """Weighted Σ wₖ Lₖ with gradient Sᵀ(w g) and Hessian Sᵀ blockdiag(w H) S."""
-        gradient = self.transpose @ (weights[:, None] * d.gradient).reshape(-1)
-        blocks = _block_diagonal(weights[:, None, None] * d.hessian)
-        hessian = (self.transpose @ blocks @ self.matrix).tocsr()
-        return float(weights @ d.value), gradient, hessian
+    def assemble(self, d: Derivatives, weights: NDArray, gradient: NDArray, band: NDArray):
+        """Add Σ wₖ Lₖ's gradient Tₖᵀ(w g) and Hessian blocks of Tₖᵀ(w H)Tₖ; return Σ wₖ Lₖ."""
+        w, p = self.width, self.p
+        g = np.einsum("kab,ka->kb", self.local, weights[:, None] * d.gradient)
+        hessian = np.swapaxes(self.local, 1, 2) @ (weights[:, None, None] * d.hessian)
+        hessian = (hessian @ self.local).reshape(self.count, w, p, w, p)
+        for e in range(w):
+            gradient[self._rows(e)] += g[:, e * p : (e + 1) * p]
+            for f in range(e, w):
+                band[self._rows(e), f - e] += hessian[:, e, :, f, :]
+        return float(weights @ d.value)
+
+
+def _velocity_stencil(n: int, h: float, p: int) -> _Stencil:
+    """y*_k = (y_k + y_{k+1})/2, ẏ*_k = (y_{k+1} − y_k)/h: rows of 𝒜, ℬ (Eqs. 2.3.20–2.3.21)."""
+    eye = np.eye(p)
+    local = np.block([[0.5 * eye, 0.5 * eye], [-eye / h, eye / h]])
+    return _Stencil(np.broadcast_to(local, (n, 2 * p, 2 * p)), 0, np.zeros((n, 2 * p)))
+
+
+def _acceleration_stencil(problem: VariationalProblem, n: int, h: float) -> _Stencil:
+    """y_k and ÿ_k from y_{k−1}, y_k, y_{k+1}: rows of 𝒞 and 𝒟 (Eqs. 2.3.16, 2.3.22–2.3.23)."""
+    p = problem.dimension
+    coefficients = np.tile([1.0, -2.0, 1.0], (n + 1, 1))
+    coefficients[0], coefficients[n] = [0.0, -2.0, 2.0], [2.0, -2.0, 0.0]
+    local = np.zeros((n + 1, 2 * p, 3 * p))
+    local[:, :p, p : 2 * p] = np.eye(p)
+    local[:, p:] = np.einsum("ke,ab->kaeb", coefficients / h**2, np.eye(p)).reshape(n + 1, p, -1)
+    offset = np.zeros((n + 1, 2 * p))
+    offset[0, p:] = -2.0 / h * problem.xi0
+    offset[n, p:] = 2.0 / h * problem.xin
+    return _Stencil(local, -1, offset)
 
 
 class Discretization:
@@ -100,26 +131,11 @@ class Discretization:
         if n < 2:
             raise ValueError(f"need at least 2 time partitions, got {n}")
         self.problem, self.n = problem, n
-        p = problem.dimension
         self.h = (problem.tn - problem.t0) / n
         self.times = problem.t0 + self.h * np.arange(n + 1)
         self.midpoint_times = self.times[:-1] + 0.5 * self.h
-        a, b, c = _difference_matrices(n, self.h)
-        eye = sp.identity(p, format="csr")
-        upper = sp.vstack([eye, sp.csr_matrix((p, p))])
-        lower = sp.vstack([sp.csr_matrix((p, p)), eye])
-        self._velocity = _Stencil(
-            sp.kron(a, upper) + sp.kron(b, lower), np.zeros(2 * n * p), problem, n
-        )
-        offset = np.zeros((n + 1, 2 * p))
-        offset[0, p:] = -2.0 / self.h * problem.xi0
-        offset[n, p:] = 2.0 / self.h * problem.xin
-        self._acceleration = _Stencil(
-            sp.kron(sp.identity(n + 1), upper) + sp.kron(c, lower),
-            offset.reshape(-1),
-            problem,
-            n,
-        )
+        self._velocity = _velocity_stencil(n, self.h, problem.dimension)
+        self._acceleration = _acceleration_stencil(problem, n, self.h)
         self.midpoint_weights = np.full(n, self.h)
         self.trapezoid_weights = np.full(n + 1, self.h)
         self.trapezoid_weights[[0, n]] = 0.5 * self.h
@@ -135,8 +151,12 @@ class Discretization:
 
     def evaluate(self, x: NDArray) -> Evaluation:
         """J′ (Eq. 2.3.26 without 𝐋₃), gradient, Hessian, and the knot constraints."""
-        n = self.problem.dimension * (self.n - 1)
-        cost, gradient, hessian = 0.0, np.zeros(n), sp.csr_matrix((n, n))
+        n, p = self.n, self.problem.dimension
+        interior = x.reshape(n - 1, p)
+        padded = np.zeros((n + 3, p))
+        padded[1], padded[2 : n + 1], padded[n + 1] = self.problem.y0, interior, self.problem.yn
+        gradient, band = np.zeros((n + 3, p)), np.zeros((n + 3, BLOCK_BAND, p, p))
+        cost = 0.0
         for terms, stencil, times, weights in (
             (
                 self.problem.velocity_terms,
@@ -152,15 +172,15 @@ class Discretization:
             ),
         ):
             if terms:
-                part = stencil.assemble(
-                    _evaluate_terms(terms, times, *stencil.arguments(x)), weights
-                )
-                cost, gradient, hessian = cost + part[0], gradient + part[1], hessian + part[2]
-        interior = x.reshape(self.n - 1, -1)
+                d = _evaluate_terms(terms, times, *stencil.arguments(padded))
+                cost += stencil.assemble(d, weights, gradient, band)
+        blocks = band[2 : n + 1]
+        for d in range(1, BLOCK_BAND):  # couplings with the fixed knot yₙ
+            blocks[max(0, n - 1 - d) :, d] = 0.0
         return Evaluation(
             cost,
-            gradient,
-            hessian.tocsr(),
+            gradient[2 : n + 1].reshape(-1),
+            BlockBand(blocks),
             knot_constraints(self.problem.equalities, interior),
             knot_constraints(self.problem.inequalities, interior),
         )

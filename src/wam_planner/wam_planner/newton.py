@@ -30,13 +30,16 @@ import itertools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from wam_planner.discretization import Discretization, Evaluation, knot_constraints
+from wam_planner.discretization import BLOCK_BAND, Discretization, Evaluation, knot_constraints
 from wam_planner.problem import VariationalProblem
+
+_GBSV = scipy.linalg.get_lapack_funcs("gbsv", (np.zeros(1),))
 
 
 class ConvergenceError(RuntimeError):
@@ -136,6 +139,13 @@ def refine(values: NDArray, start: NDArray, end: NDArray) -> NDArray:
     return fine[1:-1]
 
 
+class _Jacobian(NamedTuple):
+    """The Jacobian of F in gbsv band storage, and the y blocks of W (blocks[k, d], d ≥ 0)."""
+
+    band: NDArray
+    yy: NDArray
+
+
 @dataclass
 class Iterate:
     """Q split into knots x (n−1, p), multipliers μ (n−1, m) and λ (n−1, m′)."""
@@ -158,6 +168,7 @@ class _KKT:
         self.y_index = (base + np.arange(self.p)).reshape(-1)
         self.mu_index = (base + self.p + np.arange(self.m)).reshape(-1)
         self.lam_index = (base + self.p + self.m + np.arange(self.mi)).reshape(-1)
+        self._band_index, self.bw = self._band_positions()
 
     def split(self, v: NDArray) -> Iterate:
         count = self.disc.n - 1
@@ -190,27 +201,74 @@ class _KKT:
         complementarity = h * (q.lam * slack - self.barrier)
         return self.join(Iterate(gy, h * ev.equalities.value, complementarity)), ev
 
-    def banded(self, v: NDArray, ev: Evaluation) -> tuple[NDArray, int]:
-        """The Jacobian of F in LAPACK band storage, and its half bandwidth."""
-        rows, cols, data = self._entries(v, ev)
-        bw = int(np.max(np.abs(rows - cols)))
-        banded = np.zeros((2 * bw + 1, v.size))
-        np.add.at(banded, (bw + rows - cols, cols), data)
-        return banded, bw
+    def jacobian(self, v: NDArray, ev: Evaluation) -> _Jacobian:
+        """The Jacobian of F in LAPACK band storage (with gbsv's fill rows) and its y blocks."""
+        q = self.split(v)
+        yy = ev.hessian.blocks.copy()
+        eq, ineq, h = ev.equalities, ev.inequalities, self.disc.h
+        yy[:, 0] += h * (
+            np.einsum("km,kmpq->kpq", q.mu, eq.hessian)
+            + np.einsum("kj,kjpq->kpq", q.lam, ineq.hessian)
+        )
+        data = [self._knot_blocks(q, ev, yy[:, 0]).reshape(-1)]
+        for d in range(1, yy.shape[1]):
+            upper = yy[: max(0, yy.shape[0] - d), d].reshape(-1)
+            data += [upper, upper]  # block (k, k+d) and, at swapped positions, its transpose
+        band = np.zeros((3 * self.bw + 1, v.size))
+        band.flat[self._band_index] = np.concatenate(data)
+        return _Jacobian(band, yy)
 
-    def solve(self, banded: NDArray, bw: int, rhs: NDArray, shift: float) -> NDArray:
+    def _knot_blocks(self, q: Iterate, ev: Evaluation, yy: NDArray) -> NDArray:
+        """The diagonal (s × s) blocks of the Jacobian: rows ∂F/∂(yₖ, μₖ, λₖ) at knot k."""
+        p, m, h = self.p, self.m, self.disc.h
+        eq, ineq = ev.equalities, ev.inequalities
+        knot = np.zeros((q.x.shape[0], self.s, self.s))
+        knot[:, :p, :p] = yy
+        knot[:, p : p + m, :p] = h * eq.gradient
+        knot[:, :p, p : p + m] = h * np.swapaxes(eq.gradient, 1, 2)
+        knot[:, :p, p + m :] = h * np.swapaxes(ineq.gradient, 1, 2)
+        knot[:, p + m :, :p] = -h * q.lam[:, :, None] * ineq.gradient
+        diagonal = np.arange(p + m, self.s)
+        knot[:, diagonal, diagonal] = -h * ineq.value
+        return knot
+
+    def _band_positions(self) -> tuple[NDArray, int]:
+        """Flat positions in band storage of the entries :meth:`jacobian` writes, and bw.
+
+        Entry (i, j) of the Jacobian is at row 2 bw + i − j, column j (gbsv with kl = ku = bw).
+        """
+        count, p, s = self.disc.n - 1, self.p, self.s
+        local = np.arange(s)
+        base = np.arange(count)[:, None, None] * s
+        rows = [(base + local[:, None] + 0 * local).reshape(-1)]
+        cols = [(base + 0 * local[:, None] + local).reshape(-1)]
+        for d in range(1, BLOCK_BAND):
+            start = np.arange(max(0, count - d))[:, None, None] * s + np.zeros((1, p, p), int)
+            r, c = start + np.arange(p)[:, None], start + d * s + np.arange(p)
+            rows += [r.reshape(-1), c.reshape(-1)]
+            cols += [c.reshape(-1), r.reshape(-1)]
+        rows, cols = np.concatenate(rows), np.concatenate(cols)
+        bw = int(np.max(cols - rows))
+        return (2 * bw + rows - cols) * (count * s) + cols, bw
+
+    def solve(self, jac: _Jacobian, rhs: NDArray, shift: float) -> NDArray:
         """Solve (Jacobian of F + δ I on the y block) d = rhs by banded LU (stays banded)."""
-        shifted = banded.copy()
-        shifted[bw, self.y_index] += shift
-        return scipy.linalg.solve_banded((bw, bw), shifted, rhs, check_finite=False)
+        band = jac.band.copy()
+        band[2 * self.bw, self.y_index] += shift
+        _, _, d, info = _GBSV(self.bw, self.bw, band, rhs, overwrite_ab=True)
+        if info > 0:
+            raise np.linalg.LinAlgError("singular matrix")
+        return d
 
-    def curvature(self, banded: NDArray, bw: int, ev: Evaluation, v: NDArray, d: NDArray):
+    def curvature(self, jac: _Jacobian, ev: Evaluation, v: NDArray, d: NDArray) -> float:
         """d_yᵀ W d_y with W the y block of the barrier Hessian (λ eliminated: + h λ/s ∇C′∇C′ᵀ)."""
-        dy = np.zeros_like(d)
-        dy[self.y_index] = d[self.y_index]
-        value = float(dy @ _band_product(banded, bw, dy))
+        dy = self.split(d).x
+        value = float(np.einsum("kp,kpq,kq->", dy, jac.yy[:, 0], dy))
+        for offset in range(1, jac.yy.shape[1]):
+            coupled = jac.yy[: max(0, dy.shape[0] - offset), offset]
+            value += 2.0 * float(np.einsum("kp,kpq,kq->", dy[:-offset], coupled, dy[offset:]))
         if self.mi:
-            slope = np.einsum("kjp,kp->kj", ev.inequalities.gradient, self.split(d).x)
+            slope = np.einsum("kjp,kp->kj", ev.inequalities.gradient, dy)
             lam = self.split(v).lam
             value += self.disc.h * float(np.sum(lam / -ev.inequalities.value * slope**2))
         return value
@@ -284,45 +342,6 @@ class _KKT:
             y = np.where(better[:, None], candidate, y)
         return self.join(Iterate(y, q.mu, q.lam))
 
-    def _entries(self, v: NDArray, ev: Evaluation) -> tuple[NDArray, NDArray, NDArray]:
-        q = self.split(v)
-        h, p, m, s = self.disc.h, self.p, self.m, self.s
-        coo = ev.hessian.tocoo()
-        rows = [coo.row // p * s + coo.row % p]
-        cols = [coo.col // p * s + coo.col % p]
-        data = [coo.data]
-        knot = np.zeros((q.x.shape[0], s, s))
-        eq, ineq = ev.equalities, ev.inequalities
-        knot[:, :p, :p] = h * (
-            np.einsum("km,kmpq->kpq", q.mu, eq.hessian)
-            + np.einsum("kj,kjpq->kpq", q.lam, ineq.hessian)
-        )
-        knot[:, p : p + m, :p] = h * eq.gradient
-        knot[:, :p, p : p + m] = h * np.swapaxes(eq.gradient, 1, 2)
-        knot[:, :p, p + m :] = h * np.swapaxes(ineq.gradient, 1, 2)
-        knot[:, p + m :, :p] = -h * q.lam[:, :, None] * ineq.gradient
-        diagonal = np.arange(p + m, s)
-        knot[:, diagonal, diagonal] = -h * ineq.value
-        base = np.arange(q.x.shape[0])[:, None, None] * s
-        local = np.arange(s)
-        rows.append((base + local[None, :, None] + 0 * local[None, None, :]).reshape(-1))
-        cols.append((base + local[None, None, :] + 0 * local[None, :, None]).reshape(-1))
-        data.append(knot.reshape(-1))
-        return np.concatenate(rows), np.concatenate(cols), np.concatenate(data)
-
-
-def _band_product(banded: NDArray, bw: int, x: NDArray) -> NDArray:
-    """A x for A in LAPACK band storage (banded[bw + i − j, j] = A[i, j])."""
-    out = np.zeros_like(x)
-    size = x.size
-    for offset in range(-bw, bw + 1):
-        row = banded[bw + offset]
-        if offset >= 0:
-            out[offset:] += row[: size - offset] * x[: size - offset]
-        else:
-            out[:offset] += row[-offset:] * x[-offset:]
-    return out
-
 
 @dataclass
 class _Step:
@@ -352,17 +371,17 @@ def _regularised_step(
     a shift ``rejected`` by the line search is to be exceeded), so close to a minimiser the
     step is the pure Newton step. δ I keeps the band.
     """
-    banded, bw = kkt.banded(v, ev)
-    scale = max(1.0, float(np.max(np.abs(banded[bw, kkt.y_index]))))
+    jac = kkt.jacobian(v, ev)
+    scale = max(1.0, float(np.max(np.abs(np.diagonal(jac.yy[:, 0], axis1=1, axis2=2)))))
     gradient = kkt.objective_gradient(ev)
     violation = kkt.violation(ev)
     shift = 0.0 if rejected is None else _next_shift(rejected, scale, settings)
     while shift <= settings.max_shift * scale:
-        d = kkt.solve(banded, bw, -r, shift)
+        d = kkt.solve(jac, -r, shift)
         if np.all(np.isfinite(d)):
             dy = d[kkt.y_index]
             length = float(dy @ dy)
-            curvature = kkt.curvature(banded, bw, ev, v, d) + shift * length
+            curvature = kkt.curvature(jac, ev, v, d) + shift * length
             mu_new = kkt.split(v + d).mu
             rho = max(penalty, settings.penalty_margin * float(np.max(np.abs(mu_new), initial=0.0)))
             slope = float(gradient @ dy) - rho * violation
