@@ -12,7 +12,9 @@ Eq. 2.4.7, J′ − τ h Σ log(−C′). Keeping λ as an unknown (the primal�
 barrier) avoids evaluating τ/s near an active bound, where s has few correct digits, so the
 residual ‖F‖ can reach the tolerance. τ decreases geometrically from a strictly feasible
 start. Ordered knot by knot (yₖ, μₖ, λₖ), the Jacobian of F is banded with a bandwidth
-independent of n and is solved by banded LU (LAPACK gbsv): one iteration costs O(n).
+independent of n; dλ is eliminated knot by knot from the complementarity rows (the linear
+system only: F keeps λ) and the remaining (dy, dμ) system is solved by banded LU (LAPACK
+gbsv): one iteration costs O(n).
 
 Globalisation (the thesis' Newton is local, appendix A): J̃′ is a saddle in μ, so steps are
 judged by the ℓ₁ merit J′ − τ h Σ log s + ρ h Σ|Cᵢ| on the primal unknowns. Where the Newton
@@ -140,10 +142,17 @@ def refine(values: NDArray, start: NDArray, end: NDArray) -> NDArray:
 
 
 class _Jacobian(NamedTuple):
-    """The Jacobian of F in gbsv band storage, and the y blocks of W (blocks[k, d], d ≥ 0)."""
+    """The condensed Newton system in gbsv band storage, and what expands its solution.
+
+    ``yy`` are the y blocks of W (blocks[k, d], d ≥ 0, without the barrier term), ``ratio``
+    λ/s, ``slack`` s and ``bound_gradient`` ∇C′ at the knots.
+    """
 
     band: NDArray
     yy: NDArray
+    ratio: NDArray
+    slack: NDArray
+    bound_gradient: NDArray
 
 
 @dataclass
@@ -168,7 +177,11 @@ class _KKT:
         self.y_index = (base + np.arange(self.p)).reshape(-1)
         self.mu_index = (base + self.p + np.arange(self.m)).reshape(-1)
         self.lam_index = (base + self.p + self.m + np.arange(self.mi)).reshape(-1)
+        self.block = self.p + self.m  # unknowns per knot of the condensed system (dy, dμ)
         self._band_index, self.bw = self._band_positions()
+        self._shift_index = (
+            np.arange(disc.n - 1)[:, None] * self.block + np.arange(self.p)
+        ).ravel()
 
     def split(self, v: NDArray) -> Iterate:
         count = self.disc.n - 1
@@ -202,7 +215,12 @@ class _KKT:
         return self.join(Iterate(gy, h * ev.equalities.value, complementarity)), ev
 
     def jacobian(self, v: NDArray, ev: Evaluation) -> _Jacobian:
-        """The Jacobian of F in LAPACK band storage (with gbsv's fill rows) and its y blocks."""
+        """The Jacobian of F with dλ eliminated (condensed), in LAPACK band storage.
+
+        The complementarity rows h(s dλ − λ ∇C′ᵀdy) = −r_λ give dλ = (λ/s)∇C′ᵀdy − r_λ/(h s),
+        so the (dy, dμ) system has W + h Σⱼ (λⱼ/sⱼ) ∇C′ⱼ∇C′ⱼᵀ in its y block (primal–dual
+        barrier Hessian) and keeps the knot-by-knot band, with p + m unknowns per knot.
+        """
         q = self.split(v)
         yy = ev.hessian.blocks.copy()
         eq, ineq, h = ev.equalities, ev.inequalities, self.disc.h
@@ -210,34 +228,30 @@ class _KKT:
             np.einsum("km,kmpq->kpq", q.mu, eq.hessian)
             + np.einsum("kj,kjpq->kpq", q.lam, ineq.hessian)
         )
-        data = [self._knot_blocks(q, ev, yy[:, 0]).reshape(-1)]
+        slack = -ineq.value
+        ratio = q.lam / slack
+        p, m = self.p, self.m
+        knot = np.zeros((q.x.shape[0], p + m, p + m))
+        knot[:, :p, :p] = yy[:, 0] + h * np.einsum(
+            "kj,kjp,kjq->kpq", ratio, ineq.gradient, ineq.gradient
+        )
+        knot[:, p:, :p] = h * eq.gradient
+        knot[:, :p, p:] = h * np.swapaxes(eq.gradient, 1, 2)
+        data = [knot.reshape(-1)]
         for d in range(1, yy.shape[1]):
             upper = yy[: max(0, yy.shape[0] - d), d].reshape(-1)
             data += [upper, upper]  # block (k, k+d) and, at swapped positions, its transpose
-        band = np.zeros((3 * self.bw + 1, v.size))
+        band = np.zeros((3 * self.bw + 1, q.x.shape[0] * self.block))
         band.flat[self._band_index] = np.concatenate(data)
-        return _Jacobian(band, yy)
-
-    def _knot_blocks(self, q: Iterate, ev: Evaluation, yy: NDArray) -> NDArray:
-        """The diagonal (s × s) blocks of the Jacobian: rows ∂F/∂(yₖ, μₖ, λₖ) at knot k."""
-        p, m, h = self.p, self.m, self.disc.h
-        eq, ineq = ev.equalities, ev.inequalities
-        knot = np.zeros((q.x.shape[0], self.s, self.s))
-        knot[:, :p, :p] = yy
-        knot[:, p : p + m, :p] = h * eq.gradient
-        knot[:, :p, p : p + m] = h * np.swapaxes(eq.gradient, 1, 2)
-        knot[:, :p, p + m :] = h * np.swapaxes(ineq.gradient, 1, 2)
-        knot[:, p + m :, :p] = -h * q.lam[:, :, None] * ineq.gradient
-        diagonal = np.arange(p + m, self.s)
-        knot[:, diagonal, diagonal] = -h * ineq.value
-        return knot
+        return _Jacobian(band, yy, ratio, slack, ineq.gradient)
 
     def _band_positions(self) -> tuple[NDArray, int]:
         """Flat positions in band storage of the entries :meth:`jacobian` writes, and bw.
 
-        Entry (i, j) of the Jacobian is at row 2 bw + i − j, column j (gbsv with kl = ku = bw).
+        Entry (i, j) of the condensed matrix is at row 2 bw + i − j, column j (gbsv with
+        kl = ku = bw).
         """
-        count, p, s = self.disc.n - 1, self.p, self.s
+        count, p, s = self.disc.n - 1, self.p, self.block
         local = np.arange(s)
         base = np.arange(count)[:, None, None] * s
         rows = [(base + local[:, None] + 0 * local).reshape(-1)]
@@ -251,27 +265,31 @@ class _KKT:
         bw = int(np.max(cols - rows))
         return (2 * bw + rows - cols) * (count * s) + cols, bw
 
-    def solve(self, jac: _Jacobian, rhs: NDArray, shift: float) -> NDArray:
-        """Solve (Jacobian of F + δ I on the y block) d = rhs by banded LU (stays banded)."""
+    def solve(self, jac: _Jacobian, r: NDArray, shift: float) -> NDArray:
+        """The Newton step d for F, with δ I added to the y block, by banded LU (stays banded)."""
+        res = self.split(r)
+        rhs_y = np.einsum("kjp,kj->kp", jac.bound_gradient, res.lam / jac.slack) - res.x
         band = jac.band.copy()
-        band[2 * self.bw, self.y_index] += shift
-        _, _, d, info = _GBSV(self.bw, self.bw, band, rhs, overwrite_ab=True)
+        band[2 * self.bw, self._shift_index] += shift
+        rhs = np.hstack([rhs_y, -res.mu]).reshape(-1)
+        _, _, solution, info = _GBSV(self.bw, self.bw, band, rhs, overwrite_ab=True)
         if info > 0:
             raise np.linalg.LinAlgError("singular matrix")
-        return d
+        solution = solution.reshape(-1, self.block)
+        dy = solution[:, : self.p]
+        along = np.einsum("kjp,kp->kj", jac.bound_gradient, dy)
+        dlam = jac.ratio * along - res.lam / (self.disc.h * jac.slack)
+        return self.join(Iterate(dy, solution[:, self.p :], dlam))
 
-    def curvature(self, jac: _Jacobian, ev: Evaluation, v: NDArray, d: NDArray) -> float:
+    def curvature(self, jac: _Jacobian, d: NDArray) -> float:
         """d_yᵀ W d_y with W the y block of the barrier Hessian (λ eliminated: + h λ/s ∇C′∇C′ᵀ)."""
         dy = self.split(d).x
         value = float(np.einsum("kp,kpq,kq->", dy, jac.yy[:, 0], dy))
         for offset in range(1, jac.yy.shape[1]):
             coupled = jac.yy[: max(0, dy.shape[0] - offset), offset]
             value += 2.0 * float(np.einsum("kp,kpq,kq->", dy[:-offset], coupled, dy[offset:]))
-        if self.mi:
-            slope = np.einsum("kjp,kp->kj", ev.inequalities.gradient, dy)
-            lam = self.split(v).lam
-            value += self.disc.h * float(np.sum(lam / -ev.inequalities.value * slope**2))
-        return value
+        slope = np.einsum("kjp,kp->kj", jac.bound_gradient, dy)
+        return value + self.disc.h * float(np.sum(jac.ratio * slope**2))
 
     def objective(self, ev: Evaluation) -> float:
         """J′ plus the barrier term of Eq. 2.4.7 (the primal objective of the merit)."""
@@ -377,11 +395,11 @@ def _regularised_step(
     violation = kkt.violation(ev)
     shift = 0.0 if rejected is None else _next_shift(rejected, scale, settings)
     while shift <= settings.max_shift * scale:
-        d = kkt.solve(jac, -r, shift)
+        d = kkt.solve(jac, r, shift)
         if np.all(np.isfinite(d)):
             dy = d[kkt.y_index]
             length = float(dy @ dy)
-            curvature = kkt.curvature(jac, ev, v, d) + shift * length
+            curvature = kkt.curvature(jac, d) + shift * length
             mu_new = kkt.split(v + d).mu
             rho = max(penalty, settings.penalty_margin * float(np.max(np.abs(mu_new), initial=0.0)))
             slope = float(gradient @ dy) - rho * violation
