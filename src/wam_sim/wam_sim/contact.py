@@ -152,6 +152,15 @@ def walls_through(centres: np.ndarray, radius: float, opening: np.ndarray) -> li
     return [Surface(c - radius * n, n) for c, n in zip(centres, normals, strict=True)]
 
 
+def _normal_blocks(normals: np.ndarray, count: int, stride: int) -> np.ndarray:
+    """``count × count·stride`` matrix whose row ``k`` holds normal ``k mod m`` at column
+    ``stride·k``: applied to stacked vectors (stride apart), it takes their normal components."""
+    blocks = np.zeros((count, count * stride))
+    for k in range(count):
+        blocks[k, stride * k : stride * k + 3] = normals[k % len(normals)]
+    return blocks
+
+
 class ContactKinematics:
     """Gaps, constraint rows ``N_jᵀ`` and drifts ``Ṅ_jᵀ q̇`` of an environment's contacts.
 
@@ -172,25 +181,30 @@ class ContactKinematics:
                 for s, r in zip(environment.surfaces, environment.radii, strict=True)
             ]
         )
-        self.gap = np.zeros(m)
-        self.gap_rate = np.zeros(m)
-        self.drift = np.zeros(m)
-        self.rows = np.zeros((m, model.nv))
         self.centres = np.zeros((m, 3))
+        self.gap = np.zeros(m)
+        # Stacked 6×4 Jacobians J and J̇ of the centres (base axes): normal_rows picks nᵢᵀ of
+        # their linear rows, so normal_rows @ jacobians = [N_jᵀ; nᵢᵀ J̇ᵢ], times q̇ = [φ̇; Ṅ_jᵀ q̇].
+        self._jacobians = np.zeros((2 * m, 6, model.nv))
+        self._normal_rows = _normal_blocks(self.normals, 2 * m, 6)
+        self._normal_centres = _normal_blocks(self.normals, m, 3)  # nᵢᵀ of the stacked centres
+        projected, rates = np.zeros((2 * m, model.nv)), np.zeros(2 * m)
+        self._projected, self._rates = projected, rates
+        self.rows, self.gap_rate, self.drift = projected[:m], rates[:m], rates[m:]
 
     @property
     def count(self) -> int:
         return len(self.frame_ids)
 
     def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
-        pin.computeJointJacobiansTimeVariation(self.model, data, q, v)
+        model, m, jacobians = self.model, len(self.frame_ids), self._jacobians
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
         for i, fid in enumerate(self.frame_ids):
-            n = self.normals[i]
-            centre = pin.updateFramePlacement(self.model, data, fid).translation
-            row = n @ pin.getFrameJacobian(self.model, data, fid, LOCAL_WORLD_ALIGNED)[:3]
-            dJ = pin.getFrameJacobianTimeVariation(self.model, data, fid, LOCAL_WORLD_ALIGNED)
-            self.centres[i] = centre
-            self.rows[i] = row
-            self.gap[i] = n @ centre - self.offsets[i]
-            self.gap_rate[i] = row @ v
-            self.drift[i] = n @ (dJ[:3] @ v)
+            self.centres[i] = pin.updateFramePlacement(model, data, fid).translation
+            jacobians[i] = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)
+            jacobians[m + i] = pin.getFrameJacobianTimeVariation(
+                model, data, fid, LOCAL_WORLD_ALIGNED
+            )
+        np.dot(self._normal_rows, jacobians.reshape(-1, model.nv), out=self._projected)
+        np.dot(self._projected, v, out=self._rates)
+        np.subtract(self._normal_centres.dot(self.centres.reshape(-1)), self.offsets, out=self.gap)

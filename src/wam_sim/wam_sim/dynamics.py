@@ -83,6 +83,7 @@ class ContactDynamics:
         self.model = model
         self.data = model.createData()
         self.omega = float(baumgarte_frequency)
+        self._two_omega, self._omega_squared = 2.0 * self.omega, self.omega * self.omega
         self.approaching = False
         self.set_environment(Environment())
 
@@ -93,8 +94,8 @@ class ContactDynamics:
 
     def stabilised_drift(self) -> np.ndarray:
         """``Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ`` of the contacts last evaluated."""
-        c, w = self.contacts, self.omega
-        return c.drift + 2.0 * w * c.gap_rate + w * w * c.gap
+        c = self.contacts
+        return c.drift + self._two_omega * c.gap_rate + self._omega_squared * c.gap
 
     def constrained_acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, active: list[int]
@@ -121,8 +122,8 @@ class ContactDynamics:
         contacts.evaluate(self.data, q, v)
         if self.environment.kind is ContactKind.COMPLIANT:
             return self._compliant_acceleration(q, v, tau)
-        gap, rate = contacts.gap, contacts.gap_rate
-        touching = [i for i in range(len(gap)) if gap[i] <= TOUCH_TOLERANCE]
+        gap, rate = contacts.gap.tolist(), contacts.gap_rate.tolist()
+        touching = [i for i, g in enumerate(gap) if g <= TOUCH_TOLERANCE]
         self.approaching = any(rate[i] < -SEPARATION_RATE for i in touching)
         if not touching:
             return pin.aba(self.model, self.data, q, v, tau).copy()
@@ -132,8 +133,9 @@ class ContactDynamics:
         # Usually every touching contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics, one C++ call) is the complementarity solution. Otherwise solve the LCP.
         a = pin.forwardDynamics(self.model, self.data, q, v, tau, rows, drift, 0.0)
-        if np.all(self.data.lambda_c >= 0.0):
-            self.forces[touching] = self.data.lambda_c
+        lam = self.data.lambda_c
+        if lam.min() >= 0.0:
+            self.forces[touching] = lam
             return a.copy()
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
