@@ -6,9 +6,12 @@ for j < k. Applying the rule again gives, for sorted indices i ≤ j ≤ k,
 
     ∂²p/∂qᵢ∂qⱼ = wᵢ × ∂p/∂qⱼ,     ∂³p/∂qᵢ∂qⱼ∂qₖ = wᵢ × ∂²p/∂qⱼ∂qₖ,
 
-and the same for o. Pinocchio supplies p, o and the frame Jacobian (whose angular rows are
-the wⱼ and linear rows ∂p/∂qⱼ, Eq. 2.2.9); the higher orders follow exactly from cross
-products. o is the z axis of the tip frame, along the forearm (link 4's z axis, Eq. 2.5.10).
+and the same for o. p, o and the wⱼ (the angular rows of the frame Jacobian, whose linear
+rows are ∂p/∂qⱼ, Eq. 2.2.9) come from the joint placements of the Pinocchio model, a serial
+chain of z-axis revolute joints (the WAM's URDF convention), composed for a whole batch at
+once with vectorised numpy: oRⱼ = oRⱼ₋₁ ʲ⁻¹Rⱼ Rz(qⱼ), aⱼ = aⱼ₋₁ + oRⱼ₋₁ ʲ⁻¹aⱼ, wⱼ the z
+column of oRⱼ. The higher orders follow exactly from cross products. o is the z axis of the
+tip frame, along the forearm (link 4's z axis, Eq. 2.5.10).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from wam_description import names
-from wam_description.model import LOCAL_WORLD_ALIGNED, WamModel
+from wam_description.model import WamModel
 
 RECENT_RESULTS = 4  # evaluations WamKinematics keeps
 
@@ -59,36 +62,39 @@ def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
 
 
 class WamKinematics:
-    """Batched tip kinematics of a :class:`WamModel` with its own Pinocchio Data."""
+    """Batched tip kinematics of a :class:`WamModel` (a serial chain of z-axis revolute joints)."""
 
     def __init__(self, model: WamModel, frame: str = names.TIP_FRAME) -> None:
         self.model = model
-        self.data = model.create_data()
-        self.frame = model.frame_id(frame)
         self.nq = model.nq
+        chain, self._tip = _serial_chain(model.model, model.frame_id(frame))
+        self._rotations = np.array([rotation for rotation, _ in chain])
+        self._offsets = np.array([offset for _, offset in chain])
         self._recent: OrderedDict[tuple[bytes, bool], TipKinematics] = OrderedDict()
 
     def position(self, q: NDArray) -> NDArray:
         """p(q) for a batch (N, q) → (N, 3)."""
-        out = np.empty((q.shape[0], 3))
-        for k, qk in enumerate(q):
-            pin.framesForwardKinematics(self.model.model, self.data, qk)
-            out[k] = self.data.oMf[self.frame].translation
-        return out
+        return self.first_order(q)[0]
 
     def first_order(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """p (N, 3), ∂p (N, 3, q), joint axes w (N, q, 3) and o (N, 3)."""
-        count = q.shape[0]
-        p, jac = np.empty((count, 3)), np.empty((count, 3, self.nq))
-        axes, axis = np.empty((count, self.nq, 3)), np.empty((count, 3))
-        for k, qk in enumerate(q):
-            j6 = pin.computeFrameJacobian(
-                self.model.model, self.data, qk, self.frame, LOCAL_WORLD_ALIGNED
-            )
-            placement = self.data.oMf[self.frame]
-            p[k], axis[k] = placement.translation, placement.rotation[:, 2]
-            jac[k], axes[k] = j6[:3], j6[3:].T
-        return p, jac, axes, axis
+        count, joints = q.shape[0], len(self._offsets)
+        cos, sin = np.cos(q[:, :joints]), np.sin(q[:, :joints])
+        turn = np.zeros((count, joints, 3, 3))  # Rz(qⱼ)
+        turn[:, :, 0, 0], turn[:, :, 0, 1], turn[:, :, 1, 0] = cos, -sin, sin
+        turn[:, :, 1, 1], turn[:, :, 2, 2] = cos, 1.0
+        local = self._rotations @ turn  # ʲ⁻¹Rⱼ Rz(qⱼ)
+        rotation, origin = local[:, 0], np.broadcast_to(self._offsets[0], (count, 3))
+        axes, origins = np.zeros((count, self.nq, 3)), np.zeros((count, self.nq, 3))
+        axes[:, 0], origins[:, 0] = rotation[:, :, 2], origin
+        for j in range(1, joints):
+            origin = origin + rotation @ self._offsets[j]
+            rotation = rotation @ local[:, j]
+            axes[:, j], origins[:, j] = rotation[:, :, 2], origin
+        tip_rotation, tip_offset = self._tip
+        p = origin + rotation @ tip_offset
+        jac = _cross(axes, p[:, None, :] - origins).transpose(0, 2, 1)
+        return p, jac, axes, rotation @ tip_rotation[:, 2]
 
     def evaluate(self, q: NDArray, third_order: bool = False) -> TipKinematics:
         """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``.
@@ -110,3 +116,16 @@ class WamKinematics:
         if len(self._recent) > RECENT_RESULTS:
             self._recent.popitem(last=False)
         return result
+
+
+def _serial_chain(model: pin.Model, frame: int) -> tuple[list[tuple[NDArray, NDArray]], tuple]:
+    """(ʲ⁻¹Rⱼ, ʲ⁻¹aⱼ) of the joints up to the frame's parent, and the frame's (R, a) on it."""
+    parent = model.frames[frame].parentJoint
+    chain = []
+    for j in range(1, parent + 1):
+        if model.parents[j] != j - 1 or model.joints[j].shortname() != "JointModelRZ":
+            raise ValueError(f"joint {model.names[j]} is not a z revolute joint of a serial chain")
+        placement = model.jointPlacements[j]
+        chain.append((placement.rotation.copy(), placement.translation.copy()))
+    placement = model.frames[frame].placement
+    return chain, (placement.rotation.copy(), placement.translation.copy())
