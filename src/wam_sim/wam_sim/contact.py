@@ -188,6 +188,10 @@ class ContactKinematics:
         self._jacobians = np.zeros((2 * m, 6, model.nv))
         self._normal_rows = _normal_blocks(self.normals, 2 * m, 6)
         self._normal_centres = _normal_blocks(self.normals, m, 3)  # nᵢᵀ of the stacked centres
+        # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
+        self._moments = np.zeros((3, 3 * m))
+        for i, n in enumerate(self.normals):
+            self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
         projected, rates = np.zeros((2 * m, model.nv)), np.zeros(2 * m)
         self._projected, self._rates = projected, rates
         self.rows, self.gap_rate, self.drift = projected[:m], rates[:m], rates[m:]
@@ -208,3 +212,9 @@ class ContactKinematics:
         np.dot(self._normal_rows, jacobians.reshape(-1, model.nv), out=self._projected)
         np.dot(self._projected, v, out=self._rates)
         np.subtract(self._normal_centres.dot(self.centres.reshape(-1)), self.offsets, out=self.gap)
+
+    def wrench(self, forces: np.ndarray, centres: np.ndarray) -> np.ndarray:
+        """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting
+        through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes."""
+        torque = self._moments @ (centres * forces[:, None]).reshape(-1)
+        return np.concatenate((forces @ self.normals, torque))

@@ -55,34 +55,30 @@ class ForceSensor:
         self.data = model.createData()
         self.frame_id = model.getFrameId(names.SENSOR_FRAME)
         self.inertia = probe_inertia(payload)
+        self._gravity = pin.Motion(model.gravity.linear, np.zeros(3))
         self.bias = np.asarray(bias, dtype=float)
         self.noise_std = np.asarray(noise_std, dtype=float)
         self.rng = rng
         self.noise_on = False
 
     def true_wrench(
-        self,
-        q: np.ndarray,
-        v: np.ndarray,
-        a: np.ndarray,
-        forces: np.ndarray,
-        centres: np.ndarray,
-        normals: np.ndarray,
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: np.ndarray | None
     ) -> np.ndarray:
-        """The wrench the probe exerts on the sensor (no bias, no noise), sensor axes."""
-        model, data, inertia = self.model, self.data, self.inertia
+        """The wrench the probe exerts on the sensor (no bias, no noise), sensor axes.
+
+        ``contact``: the contact forces as one wrench at the base origin, base axes (``None``
+        without contacts).
+        """
+        model, data, inertia, frame = self.model, self.data, self.inertia, self.frame_id
         pin.forwardKinematics(model, data, q, v, a)
-        placement = pin.updateFramePlacement(model, data, self.frame_id)
-        velocity = pin.getFrameVelocity(model, data, self.frame_id, LOCAL)
-        acceleration = pin.getFrameAcceleration(model, data, self.frame_id, LOCAL)
-        R, p = placement.rotation, placement.translation
-        gravity = inertia * pin.Motion(R.T @ model.gravity.linear, np.zeros(3))
-        wrench = (gravity - inertia * acceleration - inertia.vxiv(velocity)).vector
-        for lam, centre, normal in zip(forces, centres, normals, strict=True):
-            f = R.T @ (lam * normal)
-            wrench[:3] += f
-            wrench[3:] += pin.skew(R.T @ (centre - p)) @ f
-        return wrench
+        placement = pin.updateFramePlacement(model, data, frame)
+        velocity = pin.getFrameVelocity(model, data, frame, LOCAL)
+        acceleration = pin.getFrameAcceleration(model, data, frame, LOCAL)
+        gravity = placement.actInv(self._gravity)  # [E g; 0], Eq. C.3.1
+        wrench = inertia * (gravity - acceleration) - inertia.vxiv(velocity)
+        if contact is not None:
+            wrench += placement.actInv(pin.Force(contact))
+        return wrench.vector
 
     def reading(self, true_wrench: np.ndarray) -> np.ndarray:
         """Raw reading: true wrench + bias (+ white noise when :attr:`noise_on`)."""

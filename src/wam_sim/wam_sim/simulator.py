@@ -250,13 +250,10 @@ class Simulator:
         if sample is None:
             sample = self.integrator.sample(self.q, self.v, self._held_torque)
         self.sample = sample
+        contacts = self.dynamics.contacts
+        contact = contacts.wrench(sample.forces, sample.centres) if contacts.count else None
         self.true_wrench = self.force_sensor.true_wrench(
-            self.q,
-            self.v,
-            sample.accelerations,
-            sample.forces,
-            sample.centres,
-            self.dynamics.contacts.normals,
+            self.q, self.v, sample.accelerations, contact
         )
         self.wrench = self.force_sensor.reading(self.true_wrench)
         self.counts = encoder_counts(self.transmission, self.q)
