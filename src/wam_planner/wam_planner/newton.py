@@ -23,7 +23,9 @@ regularisation, :func:`_regularised_step`); trial points are moved back onto C�
 (:meth:`_KKT.restore`) and limited by the fraction to the boundary. Close to a minimiser δ = 0
 and full steps are accepted, so the last iterations are Newton's and converge quadratically.
 The outer loop (A2.2) doubles n and initialises the new knots and multipliers as the mean of
-their neighbours. The solver returns only when ‖F‖ ≤ tolerance; otherwise it raises.
+their neighbours; the coarse levels are solved to the looser stage tolerance only (the means
+leave ‖F‖ far above it at the next level anyway). The solver returns only when ‖F‖ ≤
+tolerance at the final n; otherwise it raises.
 """
 
 from __future__ import annotations
@@ -62,7 +64,7 @@ class NewtonSettings:
     barrier_initial: float = 1e-3
     barrier_final: float = 1e-8
     barrier_decrease: float = 0.1
-    stage_tolerance: float = 1e-4  # on ‖F‖ in the barrier stages before the last
+    stage_tolerance: float = 1e-4  # on ‖F‖ in the barrier stages and A2.2 levels before the last
     armijo: float = 1e-4
     min_step: float = 1e-10
     min_shift: float = 1e-8  # first δ > 0, relative to the largest y diagonal entry
@@ -546,7 +548,8 @@ def solve(
     problem.check_boundary(settings.boundary_tolerance)
     guess = initial_guess or linear_guess(problem)
     log: list[IterationRecord] = []
-    for level, n in enumerate(partition_schedule(partitions, settings.initial_partitions)):
+    levels = partition_schedule(partitions, settings.initial_partitions)
+    for level, n in enumerate(levels):
         disc = Discretization(problem, n)
         if level == 0:
             q = _initial_iterate(problem, disc, guess, settings.barrier_initial)
@@ -557,7 +560,7 @@ def solve(
             schedule = _barrier_schedule(settings)[-1 if level else 0 :]
         for stage, barrier in enumerate(schedule):
             kkt = _KKT(disc, barrier)
-            last = stage == len(schedule) - 1
+            last = stage == len(schedule) - 1 and n == levels[-1]
             tolerance = settings.tolerance if last else settings.stage_tolerance
             v, residual = newton_solve(kkt, kkt.join(q), settings, log, tolerance)
             q = kkt.split(v)
