@@ -16,6 +16,7 @@ tip frame, along the forearm (link 4's z axis, Eq. 2.5.10).
 
 from __future__ import annotations
 
+import functools
 from collections import OrderedDict
 from typing import NamedTuple
 
@@ -48,6 +49,12 @@ def _cross(a: NDArray, b: NDArray) -> NDArray:
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
+@functools.cache
+def _multi_indices(q: int, order: int) -> NDArray:
+    """All sorted multi-indices i ≤ j ≤ … of the given order, (order, qᵒʳᵈᵉʳ)."""
+    return np.sort(np.indices((q,) * order).reshape(order, -1), axis=0)
+
+
 def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
     """Order-m derivatives from order-(m−1) ones: ∂ᵢ X_s = wᵢ × X_s for i ≤ min(s).
 
@@ -55,10 +62,14 @@ def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
     derivative of the others; all multi-indices are evaluated at once.
     """
     count, _, q = lower.shape[:3]
-    index = np.sort(np.indices((q,) * order).reshape(order, -1), axis=0)
-    turned = lower[(slice(None), slice(None), *index[1:])]  # (N, 3, qᵐ)
-    out = _cross(axes[:, index[0], :], np.moveaxis(turned, 1, -1))
-    return np.moveaxis(out, -1, 1).reshape((count, 3) + (q,) * order)
+    index = _multi_indices(q, order)
+    x = lower[(slice(None), slice(None), *index[1:])]  # (N, 3, qᵐ)
+    w = np.moveaxis(axes[:, index[0], :], 2, 0)  # (3, N, qᵐ)
+    out = np.empty_like(x)
+    out[:, 0] = w[1] * x[:, 2] - w[2] * x[:, 1]
+    out[:, 1] = w[2] * x[:, 0] - w[0] * x[:, 2]
+    out[:, 2] = w[0] * x[:, 1] - w[1] * x[:, 0]
+    return out.reshape((count, 3) + (q,) * order)
 
 
 class WamKinematics:
