@@ -344,8 +344,8 @@ class _KKT:
         q = self.split(v)
         y = q.x
         problem = self.disc.problem
+        value, gradient, _ = knot_constraints(problem.equalities, y)
         for _ in range(settings.restoration_iterations):
-            value, gradient, _ = knot_constraints(problem.equalities, y)
             if float(np.max(np.abs(value))) <= settings.restoration_tolerance:
                 break
             gram = np.einsum("kip,kjp->kij", gradient, gradient)
@@ -353,13 +353,14 @@ class _KKT:
                 "kip,ki->kp", gradient, np.linalg.solve(gram, value[..., None])[..., 0]
             )
             candidate = y - correction
-            better = np.max(np.abs(knot_constraints(problem.equalities, candidate).value), 1) < (
-                np.max(np.abs(value), axis=1)
-            )
+            trial = knot_constraints(problem.equalities, candidate)
+            better = np.max(np.abs(trial.value), 1) < np.max(np.abs(value), axis=1)
             better &= np.all(knot_constraints(problem.inequalities, candidate).value < 0.0, 1)
             if not np.any(better):
                 break
-            y = np.where(better[:, None], candidate, y)
+            y = np.where(better[:, None], candidate, y)  # knot by knot: keep C and ∂C too
+            value = np.where(better[:, None], trial.value, value)
+            gradient = np.where(better[:, None, None], trial.gradient, gradient)
         return self.join(Iterate(y, q.mu, q.lam))
 
 
