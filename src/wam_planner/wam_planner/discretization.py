@@ -139,6 +139,7 @@ class Discretization:
         self.midpoint_weights = np.full(n, self.h)
         self.trapezoid_weights = np.full(n + 1, self.h)
         self.trapezoid_weights[[0, n]] = 0.5 * self.h
+        self._last: tuple[bytes, Evaluation] | None = None
 
     @property
     def unknowns(self) -> int:
@@ -150,7 +151,17 @@ class Discretization:
         return np.vstack([self.problem.y0, x.reshape(self.n - 1, -1), self.problem.yn])
 
     def evaluate(self, x: NDArray) -> Evaluation:
-        """J′ (Eq. 2.3.26 without 𝐋₃), gradient, Hessian, and the knot constraints."""
+        """J′ (Eq. 2.3.26 without 𝐋₃), gradient, Hessian, and the knot constraints.
+
+        The last result is kept (read-only): the barrier stages start from the previous
+        stage's point and the solution's cost is that of the last iterate.
+        """
+        key = np.ascontiguousarray(x, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = key, self._evaluate(x)
+        return self._last[1]
+
+    def _evaluate(self, x: NDArray) -> Evaluation:
         n, p = self.n, self.problem.dimension
         interior = x.reshape(n - 1, p)
         padded = np.zeros((n + 3, p))
