@@ -60,10 +60,14 @@ class JointFriction:
         self.smoothing_speed = float(smoothing_speed)
         self.enabled = False
         self._zero = np.zeros_like(self.viscous)
+        self._damping = -self.viscous
+        self._coulomb_on = bool(np.any(self.coulomb != 0.0))
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
         if not self.enabled:
             return self._zero
+        if not self._coulomb_on:
+            return self._damping * v
         return -(self.viscous * v + self.coulomb * np.tanh(v / self.smoothing_speed))
 
 

@@ -181,20 +181,23 @@ class ContactKinematics:
                 for s, r in zip(environment.surfaces, environment.radii, strict=True)
             ]
         )
-        self.centres = np.zeros((m, 3))
-        self.gap = np.zeros(m)
+        # Centres stacked with a 1, so one product gives the gaps: φ = [nᵢᵀ …, −offsets] [c; 1]
+        self._points = np.ones(3 * m + 1)
+        self.centres = self._points[:-1].reshape(m, 3)
+        self._gap_map = np.hstack([_normal_blocks(self.normals, m, 3), -self.offsets[:, None]])
         # Stacked 6×4 Jacobians J and J̇ of the centres (base axes): normal_rows picks nᵢᵀ of
         # their linear rows, so normal_rows @ jacobians = [N_jᵀ; nᵢᵀ J̇ᵢ], times q̇ = [φ̇; Ṅ_jᵀ q̇].
         self._jacobians = np.zeros((2 * m, 6, model.nv))
         self._normal_rows = _normal_blocks(self.normals, 2 * m, 6)
-        self._normal_centres = _normal_blocks(self.normals, m, 3)  # nᵢᵀ of the stacked centres
         # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
         self._moments = np.zeros((3, 3 * m))
         for i, n in enumerate(self.normals):
             self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
-        projected, rates = np.zeros((2 * m, model.nv)), np.zeros(2 * m)
-        self._projected, self._rates = projected, rates
-        self.rows, self.gap_rate, self.drift = projected[:m], rates[:m], rates[m:]
+        self._projected = np.zeros((2 * m, model.nv))
+        self.rows = self._projected[:m]
+        #: [φ̇; Ṅ_jᵀ q̇; φ] in one vector (for linear combinations of all three)
+        self.state = np.zeros(3 * m)
+        self.gap_rate, self.drift, self.gap = (self.state[k * m : (k + 1) * m] for k in range(3))
 
     @property
     def count(self) -> int:
@@ -210,8 +213,8 @@ class ContactKinematics:
                 model, data, fid, LOCAL_WORLD_ALIGNED
             )
         np.dot(self._normal_rows, jacobians.reshape(-1, model.nv), out=self._projected)
-        np.dot(self._projected, v, out=self._rates)
-        np.subtract(self._normal_centres.dot(self.centres.reshape(-1)), self.offsets, out=self.gap)
+        np.dot(self._projected, v, out=self.state[: 2 * m])
+        np.dot(self._gap_map, self._points, out=self.gap)
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting

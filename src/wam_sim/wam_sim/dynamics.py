@@ -27,12 +27,12 @@ of a sub-step (so a state at the end of a period is the one just before any impa
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
+from wam_sim.actuators import JointFriction
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
 from wam_sim.joint_stops import JointStops
 
@@ -83,7 +83,6 @@ class ContactDynamics:
         self.model = model
         self.data = model.createData()
         self.omega = float(baumgarte_frequency)
-        self._two_omega, self._omega_squared = 2.0 * self.omega, self.omega * self.omega
         self.approaching = False
         self.set_environment(Environment())
 
@@ -91,11 +90,12 @@ class ContactDynamics:
         self.environment = environment
         self.contacts = ContactKinematics(self.model, environment)
         self.forces = np.zeros(environment.count)
+        w, identity = self.omega, np.eye(environment.count)
+        self._stabilisation = np.hstack([2.0 * w * identity, identity, w * w * identity])
 
     def stabilised_drift(self) -> np.ndarray:
         """``Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ`` of the contacts last evaluated."""
-        c = self.contacts
-        return c.drift + self._two_omega * c.gap_rate + self._omega_squared * c.gap
+        return self._stabilisation.dot(self.contacts.state)
 
     def constrained_acceleration(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, active: list[int]
@@ -177,7 +177,7 @@ class Integrator:
         dynamics: ContactDynamics,
         period: float,
         substeps: int,
-        friction: Callable[[np.ndarray], np.ndarray],
+        friction: JointFriction,
         stops: JointStops,
     ) -> None:
         if not (np.isfinite(period) and period > 0.0):
@@ -191,7 +191,8 @@ class Integrator:
         self.stops = stops
 
     def derivative(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        tau = tau + self.friction(v)
+        if self.friction.enabled:
+            tau = tau + self.friction(v)
         if self.stops.engaged(q):
             tau = tau + self.stops.torque(q, v)
         return self.dynamics.acceleration(q, v, tau)
@@ -214,6 +215,7 @@ class Integrator:
         state is within O(h²) of it; re-evaluating there would cost a fifth dynamics solve).
         """
         h = self.period / self.substeps
+        half, sixth = 0.5 * h, h / 6.0
         start = None
         for _ in range(self.substeps):
             a1 = self.derivative(q, v, tau)
@@ -222,12 +224,12 @@ class Integrator:
                 a1 = self.derivative(q, v, tau)
             if start is None:
                 start = self._last_sample(a1)
-            v2 = v + 0.5 * h * a1
-            a2 = self.derivative(q + 0.5 * h * v, v2, tau)
-            v3 = v + 0.5 * h * a2
-            a3 = self.derivative(q + 0.5 * h * v2, v3, tau)
+            v2 = v + half * a1
+            a2 = self.derivative(q + half * v, v2, tau)
+            v3 = v + half * a2
+            a3 = self.derivative(q + half * v2, v3, tau)
             v4 = v + h * a3
             a4 = self.derivative(q + h * v3, v4, tau)
-            q = q + (h / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v = v + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
+            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
         return q, v, start, self._last_sample(a4)

@@ -17,12 +17,12 @@ class JointStops:
         self, lower: np.ndarray, upper: np.ndarray, stiffness: float, damping: float
     ) -> None:
         self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        self.middle = 0.5 * (self.lower + self.upper)
-        self.half_range = 0.5 * (self.upper - self.lower)
+        self._limits = list(zip(self.lower.tolist(), self.upper.tolist(), strict=True))
         self.stiffness, self.damping = float(stiffness), float(damping)
 
     def engaged(self, q: np.ndarray) -> bool:
-        return float((np.abs(q - self.middle) - self.half_range).max()) > 0.0
+        """Whether a joint is beyond a limit (on Python floats: cheaper than numpy for 4)."""
+        return any(x < lo or x > up for x, (lo, up) in zip(q.tolist(), self._limits, strict=True))
 
     def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The stops' joint torque (N·m); call when :meth:`engaged`."""
