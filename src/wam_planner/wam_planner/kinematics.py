@@ -50,9 +50,10 @@ def _cross(a: NDArray, b: NDArray) -> NDArray:
 
 
 @functools.cache
-def _multi_indices(q: int, order: int) -> NDArray:
-    """All sorted multi-indices i ≤ j ≤ … of the given order, (order, qᵒʳᵈᵉʳ)."""
-    return np.sort(np.indices((q,) * order).reshape(order, -1), axis=0)
+def _multi_indices(q: int, order: int) -> tuple[NDArray, NDArray]:
+    """For all sorted multi-indices i ≤ j ≤ … of an order: i, and the flat index of (j, …)."""
+    index = np.sort(np.indices((q,) * order).reshape(order, -1), axis=0)
+    return index[0], np.ravel_multi_index(tuple(index[1:]), (q,) * (order - 1))
 
 
 def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
@@ -62,13 +63,13 @@ def _raise_order(axes: NDArray, lower: NDArray, order: int) -> NDArray:
     derivative of the others; all multi-indices are evaluated at once.
     """
     count, _, q = lower.shape[:3]
-    index = _multi_indices(q, order)
-    x = lower[(slice(None), slice(None), *index[1:])]  # (N, 3, qᵐ)
-    w = np.moveaxis(axes[:, index[0], :], 2, 0)  # (3, N, qᵐ)
+    first, rest = _multi_indices(q, order)
+    x = lower.reshape(count, 3, -1)[:, :, rest]  # (N, 3, qᵐ)
+    w = axes[:, first, :]  # (N, qᵐ, 3)
     out = np.empty_like(x)
-    out[:, 0] = w[1] * x[:, 2] - w[2] * x[:, 1]
-    out[:, 1] = w[2] * x[:, 0] - w[0] * x[:, 2]
-    out[:, 2] = w[0] * x[:, 1] - w[1] * x[:, 0]
+    out[:, 0] = w[:, :, 1] * x[:, 2] - w[:, :, 2] * x[:, 1]
+    out[:, 1] = w[:, :, 2] * x[:, 0] - w[:, :, 0] * x[:, 2]
+    out[:, 2] = w[:, :, 0] * x[:, 1] - w[:, :, 1] * x[:, 0]
     return out.reshape((count, 3) + (q,) * order)
 
 
