@@ -90,7 +90,8 @@ def main() -> None:
     for n in args.partitions:
         print(row(n, args, model, planner, start, goal), flush=True)
     print(
-        "ours: A2.2 from n=8 doubling, Newton iterations over all levels; direct: Newton at the "
+        f"ours: A2.2 from n={NewtonSettings().initial_partitions} doubling, Newton iterations over "
+        "all levels; direct: Newton at the "
         "final n only (no A2.2), ms/it its mean time per iteration.\nipopt s: the solve call "
         "only (setup s: CasADi graph and nlpsol set-up, first call). "
         "dJ: |J′ ours − J′ other| / |J′ other|."
@@ -102,7 +103,7 @@ def row(n: int, args, model, planner: Planner, start: np.ndarray, goal: np.ndarr
     sphere = example_2_3.sphere()
     request = example_2_3.plan_request(start, goal, n)
     problem = planner.problem(request)
-    first = Discretization(problem, partition_schedule(n, 8)[0])
+    first = Discretization(problem, partition_schedule(n, NewtonSettings().initial_partitions)[0])
     knots = planner.initial_guess(problem, sphere)(first.times[1:-1])
     curve = interp1d(first.times, np.vstack([start, knots, goal]), axis=0)
     direct_settings = NewtonSettings(initial_partitions=n)

@@ -60,7 +60,7 @@ class NewtonSettings:
 
     tolerance: float = 1e-8  # on ‖F‖ (‖∇J̃′‖ with the multiplier terms) at the final n and τ
     max_iterations: int = 60  # per Newton solve (one n, one τ)
-    initial_partitions: int = 8  # the small n of A2.2 step 1 (upper bound)
+    initial_partitions: int = 16  # the small n of A2.2 step 1 (upper bound)
     barrier_initial: float = 1e-3
     barrier_final: float = 1e-8
     barrier_decrease: float = 0.1
