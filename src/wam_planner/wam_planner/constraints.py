@@ -21,6 +21,12 @@ class CoordinateBound:
         value = self.sign * (y[:, self.index] - self.bound)
         return Derivatives(value, gradient, np.zeros((count, p, p)))
 
+    def first_order(self, y: NDArray) -> tuple[NDArray, NDArray]:
+        """C′ and ∇C′ only."""
+        gradient = np.zeros(y.shape)
+        gradient[:, self.index] = self.sign
+        return self.sign * (y[:, self.index] - self.bound), gradient
+
 
 def box_bounds(lower: ArrayLike, upper: ArrayLike) -> list[Constraint]:
     """lower < y < upper as 2p inequality constraints (finite bounds only)."""

@@ -217,3 +217,14 @@ def knot_constraints(constraints: list[Constraint], y: NDArray) -> KnotConstrain
         np.stack([d.gradient for d in parts], axis=1),
         np.stack([d.hessian for d in parts], axis=1),
     )
+
+
+def knot_first_order(constraints: list[Constraint], y: NDArray) -> tuple[NDArray, NDArray]:
+    """Values (N, m) and gradients (N, m, p) only, by a constraint's ``first_order`` if any."""
+    count, p = y.shape
+    if not constraints:
+        return np.zeros((count, 0)), np.zeros((count, 0, p))
+    parts = [
+        c.first_order(y) if hasattr(c, "first_order") else tuple(c(y)[:2]) for c in constraints
+    ]
+    return np.stack([v for v, _ in parts], axis=1), np.stack([g for _, g in parts], axis=1)

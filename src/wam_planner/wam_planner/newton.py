@@ -40,7 +40,13 @@ import numpy as np
 import scipy.linalg
 from numpy.typing import NDArray
 
-from wam_planner.discretization import BLOCK_BAND, Discretization, Evaluation, knot_constraints
+from wam_planner.discretization import (
+    BLOCK_BAND,
+    Discretization,
+    Evaluation,
+    knot_constraints,
+    knot_first_order,
+)
 from wam_planner.problem import VariationalProblem
 
 _GBSV = scipy.linalg.get_lapack_funcs("gbsv", (np.zeros(1),))
@@ -344,7 +350,7 @@ class _KKT:
         q = self.split(v)
         y = q.x
         problem = self.disc.problem
-        value, gradient, _ = knot_constraints(problem.equalities, y)
+        value, gradient = knot_first_order(problem.equalities, y)
         for _ in range(settings.restoration_iterations):
             if float(np.max(np.abs(value))) <= settings.restoration_tolerance:
                 break
@@ -353,14 +359,14 @@ class _KKT:
                 "kip,ki->kp", gradient, np.linalg.solve(gram, value[..., None])[..., 0]
             )
             candidate = y - correction
-            trial = knot_constraints(problem.equalities, candidate)
-            better = np.max(np.abs(trial.value), 1) < np.max(np.abs(value), axis=1)
-            better &= np.all(knot_constraints(problem.inequalities, candidate).value < 0.0, 1)
+            trial_value, trial_gradient = knot_first_order(problem.equalities, candidate)
+            better = np.max(np.abs(trial_value), 1) < np.max(np.abs(value), axis=1)
+            better &= np.all(knot_first_order(problem.inequalities, candidate)[0] < 0.0, 1)
             if not np.any(better):
                 break
             y = np.where(better[:, None], candidate, y)  # knot by knot: keep C and ∂C too
-            value = np.where(better[:, None], trial.value, value)
-            gradient = np.where(better[:, None, None], trial.gradient, gradient)
+            value = np.where(better[:, None], trial_value, value)
+            gradient = np.where(better[:, None, None], trial_gradient, gradient)
         return self.join(Iterate(y, q.mu, q.lam))
 
 

@@ -82,3 +82,9 @@ class SurfaceConstraint:
     def __call__(self, q: NDArray) -> Derivatives:
         kin = self.kinematics.evaluate(q)
         return _compose(self.surface(kin.position), kin.jacobian, kin.hessian)
+
+    def first_order(self, q: NDArray) -> tuple[NDArray, NDArray]:
+        """C and ∇C only (no second-order kinematics), for the restoration steps."""
+        p, jacobian, _, _ = self.kinematics.first_order(q)
+        outer = self.surface(p)
+        return outer.value, np.einsum("kl,klq->kq", outer.gradient, jacobian)
