@@ -181,40 +181,42 @@ class ContactKinematics:
                 for s, r in zip(environment.surfaces, environment.radii, strict=True)
             ]
         )
-        # Centres stacked with a 1, so one product gives the gaps: φ = [nᵢᵀ …, −offsets] [c; 1]
-        self._points = np.ones(3 * m + 1)
-        self.centres = self._points[:-1].reshape(m, 3)
-        self._gap_map = np.hstack([_normal_blocks(self.normals, m, 3), -self.offsets[:, None]])
-        # Stacked 6×4 Jacobians J and J̇ of the centres (base axes): normal_rows picks nᵢᵀ of
-        # their linear rows, so normal_rows @ jacobians = [N_jᵀ; nᵢᵀ J̇ᵢ], times q̇ = [φ̇; Ṅ_jᵀ q̇].
-        self._jacobians = np.zeros((2 * m, 6, model.nv))
-        self._normal_rows = _normal_blocks(self.normals, 2 * m, 6)
+        # [c₁ … c_m, c̈₁ … c̈_m, 1]: centres, their accelerations at q̈ = 0 and a 1, so that
+        # one product gives [φ; Ṅ_jᵀ q̇] (φᵢ = nᵢᵀ cᵢ − offsetᵢ, Ṅ_jᵀ q̇ = nᵢᵀ c̈ᵢ)
+        self._points = np.ones(6 * m + 1)
+        self.centres = self._points[: 3 * m].reshape(m, 3)
+        self._accelerations = self._points[3 * m : -1].reshape(m, 3)
+        offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
+        self._point_map = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
+        self._jacobians = np.zeros((m, 6, model.nv))  # of the centres, base axes
+        self._normal_rows = _normal_blocks(self.normals, m, 6)  # nᵢᵀ of their linear rows
         # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
         self._moments = np.zeros((3, 3 * m))
         for i, n in enumerate(self.normals):
             self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
-        self._projected = np.zeros((2 * m, model.nv))
-        self.rows = self._projected[:m]
-        #: [φ̇; Ṅ_jᵀ q̇; φ] in one vector (for linear combinations of all three)
+        self.rows = np.zeros((m, model.nv))
+        #: [φ̇; φ; Ṅ_jᵀ q̇] in one vector (for linear combinations of all three)
         self.state = np.zeros(3 * m)
-        self.gap_rate, self.drift, self.gap = (self.state[k * m : (k + 1) * m] for k in range(3))
+        self.gap_rate, self.gap, self.drift = (self.state[k * m : (k + 1) * m] for k in range(3))
 
     @property
     def count(self) -> int:
         return len(self.frame_ids)
 
     def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
-        model, m, jacobians = self.model, len(self.frame_ids), self._jacobians
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        """Also leaves ``data`` as :func:`pinocchio.computeAllTerms` at ``(q, q̇)`` does (``H``,
+        ``C`` and the kinematics), ready for the KKT solve of ``pinocchio.forwardDynamics``."""
+        model, m = self.model, len(self.frame_ids)
+        pin.computeAllTerms(model, data, q, v)
         for i, fid in enumerate(self.frame_ids):
             self.centres[i] = pin.updateFramePlacement(model, data, fid).translation
-            jacobians[i] = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)
-            jacobians[m + i] = pin.getFrameJacobianTimeVariation(
+            self._jacobians[i] = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)
+            self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
-            )
-        np.dot(self._normal_rows, jacobians.reshape(-1, model.nv), out=self._projected)
-        np.dot(self._projected, v, out=self.state[: 2 * m])
-        np.dot(self._gap_map, self._points, out=self.gap)
+            ).linear
+        np.dot(self._normal_rows, self._jacobians.reshape(-1, model.nv), out=self.rows)
+        np.dot(self.rows, v, out=self.gap_rate)
+        np.dot(self._point_map, self._points, out=self.state[m:])
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> np.ndarray:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting

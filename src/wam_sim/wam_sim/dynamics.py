@@ -91,7 +91,7 @@ class ContactDynamics:
         self.contacts = ContactKinematics(self.model, environment)
         self.forces = np.zeros(environment.count)
         w, identity = self.omega, np.eye(environment.count)
-        self._stabilisation = np.hstack([2.0 * w * identity, identity, w * w * identity])
+        self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
 
     def stabilised_drift(self) -> np.ndarray:
         """``Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ`` of the contacts last evaluated."""
@@ -131,8 +131,9 @@ class ContactDynamics:
         if len(touching) < len(gap):
             rows, drift = rows[touching], drift[touching]
         # Usually every touching contact pushes: then the bilateral KKT solution (Pinocchio's
-        # forwardDynamics, one C++ call) is the complementarity solution. Otherwise solve the LCP.
-        a = pin.forwardDynamics(self.model, self.data, q, v, tau, rows, drift, 0.0)
+        # forwardDynamics on the terms evaluate computed) is the complementarity solution.
+        # Otherwise solve the LCP.
+        a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
         lam = self.data.lambda_c
         if lam.min() >= 0.0:
             self.forces[touching] = lam
