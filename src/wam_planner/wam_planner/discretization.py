@@ -192,13 +192,21 @@ class Discretization:
             cost,
             gradient[2 : n + 1].reshape(-1),
             BlockBand(blocks),
-            knot_constraints(self.problem.equalities, interior),
+            _interior(knot_constraints(self.problem.equalities, padded[1 : n + 2])),
             knot_constraints(self.problem.inequalities, interior),
         )
 
     def cost(self, knots: NDArray) -> float:
         """J′ of a full knot array (n+1, p) whose ends are the problem's boundary points."""
         return self.evaluate(knots[1:-1].reshape(-1)).cost
+
+
+def _interior(constraints: KnotConstraints) -> KnotConstraints:
+    """Rows 1 … n−1 of constraints evaluated at all knots y₀ … yₙ.
+
+    The L₂ terms see the same knots, so their kinematics are evaluated once for both.
+    """
+    return KnotConstraints(*(part[1:-1] for part in constraints))
 
 
 def _evaluate_terms(terms: list[LagrangianTerm], t: NDArray, y: NDArray, z: NDArray) -> Derivatives:
