@@ -42,11 +42,15 @@ class TipKinematics(NamedTuple):
     axis_hessian: NDArray
 
 
-def _cross(a: NDArray, b: NDArray) -> NDArray:
-    """a × b along the last axis (broadcast), without numpy.cross's per-call overhead."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+def _turned(axes: NDArray, vectors: NDArray) -> NDArray:
+    """wⱼ × vⱼ for axes, vectors (N, q, 3) (or vectors (N, 1, 3)), as columns (N, 3, q)."""
+    w0, w1, w2 = axes[:, :, 0], axes[:, :, 1], axes[:, :, 2]
+    v0, v1, v2 = vectors[:, :, 0], vectors[:, :, 1], vectors[:, :, 2]
+    out = np.empty((axes.shape[0], 3, axes.shape[1]))
+    out[:, 0] = w1 * v2 - w2 * v1
+    out[:, 1] = w2 * v0 - w0 * v2
+    out[:, 2] = w0 * v1 - w1 * v0
+    return out
 
 
 @functools.cache
@@ -96,16 +100,16 @@ class WamKinematics:
         turn[:, :, 0, 0], turn[:, :, 0, 1], turn[:, :, 1, 0] = cos, -sin, sin
         turn[:, :, 1, 1], turn[:, :, 2, 2] = cos, 1.0
         local = self._rotations @ turn  # ʲ⁻¹Rⱼ Rz(qⱼ)
-        rotation, origin = local[:, 0], np.broadcast_to(self._offsets[0], (count, 3))
         axes, origins = np.zeros((count, self.nq, 3)), np.zeros((count, self.nq, 3))
-        axes[:, 0], origins[:, 0] = rotation[:, :, 2], origin
+        rotation, origins[:, 0] = local[:, 0], self._offsets[0]
+        axes[:, 0], origin = rotation[:, :, 2], origins[:, 0]
         for j in range(1, joints):
             origin = origin + rotation @ self._offsets[j]
             rotation = rotation @ local[:, j]
             axes[:, j], origins[:, j] = rotation[:, :, 2], origin
         tip_rotation, tip_offset = self._tip
         p = origin + rotation @ tip_offset
-        jac = _cross(axes, p[:, None, :] - origins).transpose(0, 2, 1)
+        jac = _turned(axes, p[:, None, :] - origins)
         return p, jac, axes, rotation @ tip_rotation[:, 2]
 
     def evaluate(self, q: NDArray, third_order: bool = False) -> TipKinematics:
@@ -121,7 +125,7 @@ class WamKinematics:
         p, jac, axes, o = self.first_order(q)
         hessian = _raise_order(axes, jac, 2)
         third = _raise_order(axes, hessian, 3) if third_order else None
-        o_jac = _cross(axes, o[:, None, :]).transpose(0, 2, 1)
+        o_jac = _turned(axes, o[:, None, :])
         o_hess = _raise_order(axes, o_jac, 2)
         result = TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)
         self._recent[key] = result
