@@ -188,7 +188,7 @@ class ContactKinematics:
         self._accelerations = self._points[3 * m : -1].reshape(m, 3)
         offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
         self._point_map = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
-        self._jacobians = np.zeros((m, 6, model.nv))  # of the centres, base axes
+        self._jacobians = np.zeros((6 * m, model.nv))  # stacked 6×4 of the centres, base axes
         self._normal_rows = _normal_blocks(self.normals, m, 6)  # nᵢᵀ of their linear rows
         # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
         self._moments = np.zeros((3, 3 * m))
@@ -210,16 +210,18 @@ class ContactKinematics:
         pin.computeAllTerms(model, data, q, v)
         for i, fid in enumerate(self.frame_ids):
             self.centres[i] = pin.updateFramePlacement(model, data, fid).translation
-            self._jacobians[i] = pin.getFrameJacobian(model, data, fid, LOCAL_WORLD_ALIGNED)
+            self._jacobians[6 * i : 6 * i + 6] = pin.getFrameJacobian(
+                model, data, fid, LOCAL_WORLD_ALIGNED
+            )
             self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
             ).linear
-        np.dot(self._normal_rows, self._jacobians.reshape(-1, model.nv), out=self.rows)
+        np.dot(self._normal_rows, self._jacobians, out=self.rows)
         np.dot(self.rows, v, out=self.gap_rate)
         np.dot(self._point_map, self._points, out=self.state[m:])
 
-    def wrench(self, forces: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting
         through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes."""
-        torque = self._moments @ (centres * forces[:, None]).reshape(-1)
-        return np.concatenate((forces @ self.normals, torque))
+        torque = self._moments.dot((centres * forces[:, None]).reshape(-1))
+        return pin.Force(forces.dot(self.normals), torque)

@@ -134,15 +134,22 @@ class ContactDynamics:
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
         # Otherwise solve the LCP.
         a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
-        lam = self.data.lambda_c
-        if lam.min() >= 0.0:
-            self.forces[touching] = lam
+        lam = self.data.lambda_c.tolist()
+        if all(f >= 0.0 for f in lam):
+            self._store_forces(touching, lam)
             return a.copy()
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
         lam = solve_unilateral(rows @ HinvG, rows @ a_free + drift)
-        self.forces[touching] = lam
+        self._store_forces(touching, lam)
         return a_free + HinvG @ lam
+
+    def _store_forces(self, touching: list[int], lam) -> None:
+        """:attr:`forces` ← ``λ`` on the touching contacts (the others stay at zero)."""
+        if len(touching) == len(self.forces):
+            self.forces[:] = lam
+        else:
+            self.forces[touching] = lam
 
     def _compliant_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         env, c = self.environment, self.contacts

@@ -62,7 +62,7 @@ class ForceSensor:
         self.noise_on = False
 
     def true_wrench(
-        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: np.ndarray | None
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: pin.Force | None
     ) -> np.ndarray:
         """The wrench the probe exerts on the sensor (no bias, no noise), sensor axes.
 
@@ -77,7 +77,7 @@ class ForceSensor:
         gravity = placement.actInv(self._gravity)  # [E g; 0], Eq. C.3.1
         wrench = inertia * (gravity - acceleration) - inertia.vxiv(velocity)
         if contact is not None:
-            wrench += placement.actInv(pin.Force(contact))
+            wrench += placement.actInv(contact)
         return wrench.vector
 
     def reading(self, true_wrench: np.ndarray) -> np.ndarray:
