@@ -7,6 +7,8 @@ arm rests on its stops instead of passing through itself.
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 
 
@@ -17,12 +19,13 @@ class JointStops:
         self, lower: np.ndarray, upper: np.ndarray, stiffness: float, damping: float
     ) -> None:
         self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
-        self._limits = list(zip(self.lower.tolist(), self.upper.tolist(), strict=True))
+        self._lower, self._upper = self.lower.tolist(), self.upper.tolist()
         self.stiffness, self.damping = float(stiffness), float(damping)
 
     def engaged(self, q: np.ndarray) -> bool:
         """Whether a joint is beyond a limit (on Python floats: cheaper than numpy for 4)."""
-        return any(x < lo or x > up for x, (lo, up) in zip(q.tolist(), self._limits, strict=True))
+        q = q.tolist()
+        return any(map(operator.lt, q, self._lower)) or any(map(operator.gt, q, self._upper))
 
     def torque(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The stops' joint torque (N·m); call when :meth:`engaged`."""

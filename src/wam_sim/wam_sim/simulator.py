@@ -227,7 +227,7 @@ class Simulator:
         currents = self.actuators.validate(currents)
         tau = self.actuators.joint_torque(currents, self.q)
         q1, v1, start, end = self.integrator.step(self.q, self.v, tau)
-        if not math.isfinite(float(q1 @ q1 + v1 @ v1)):  # any NaN or inf, or an overflow
+        if not math.isfinite(q1.dot(q1) + v1.dot(v1)):  # any NaN or inf, or an overflow
             raise FloatingPointError(f"integration diverged at cycle {self.cycle}")
         truth = CycleTruth(
             self.cycle,
