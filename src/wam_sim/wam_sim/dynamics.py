@@ -114,7 +114,6 @@ class ContactDynamics:
         Also sets :attr:`approaching`: a rigid contact touches while closing (needs
         :meth:`impact` before this acceleration is meaningful).
         """
-        self.forces[:] = 0.0
         self.approaching = False
         if self.environment.count == 0:
             return pin.aba(self.model, self.data, q, v, tau).copy()
@@ -126,6 +125,7 @@ class ContactDynamics:
         touching = [i for i, g in enumerate(gap) if g <= TOUCH_TOLERANCE]
         self.approaching = any(rate[i] < -SEPARATION_RATE for i in touching)
         if not touching:
+            self.forces[:] = 0.0
             return pin.aba(self.model, self.data, q, v, tau).copy()
         rows, drift = contacts.rows, self.stabilised_drift()
         if len(touching) < len(gap):
@@ -145,10 +145,11 @@ class ContactDynamics:
         return a_free + HinvG @ lam
 
     def _store_forces(self, touching: list[int], lam) -> None:
-        """:attr:`forces` ← ``λ`` on the touching contacts (the others stay at zero)."""
+        """:attr:`forces` ← ``λ`` on the touching contacts, zero on the others."""
         if len(touching) == len(self.forces):
             self.forces[:] = lam
         else:
+            self.forces[:] = 0.0
             self.forces[touching] = lam
 
     def _compliant_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
