@@ -153,8 +153,9 @@ def walls_through(centres: np.ndarray, radius: float, opening: np.ndarray) -> li
 
 
 def _normal_blocks(normals: np.ndarray, count: int, stride: int) -> np.ndarray:
-    """``count × count·stride`` matrix whose row ``k`` holds normal ``k mod m`` at column
-    ``stride·k``: applied to stacked vectors (stride apart), it takes their normal components."""
+    """``count × count·stride`` matrix whose row ``k`` holds normal ``k mod len(normals)`` at
+    column ``stride·k``: applied to vectors stacked ``stride`` apart, it takes their normal
+    components."""
     blocks = np.zeros((count, count * stride))
     for k in range(count):
         blocks[k, stride * k : stride * k + 3] = normals[k % len(normals)]

@@ -144,7 +144,7 @@ class ContactDynamics:
         self._store_forces(touching, lam)
         return a_free + HinvG @ lam
 
-    def _store_forces(self, touching: list[int], lam) -> None:
+    def _store_forces(self, touching: list[int], lam: list[float] | np.ndarray) -> None:
         """:attr:`forces` ← ``λ`` on the touching contacts, zero on the others."""
         if len(touching) == len(self.forces):
             self.forces[:] = lam
