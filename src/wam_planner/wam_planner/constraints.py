@@ -21,11 +21,23 @@ class CoordinateBound:
         value = self.sign * (y[:, self.index] - self.bound)
         return Derivatives(value, gradient, np.zeros((count, p, p)))
 
-    def first_order(self, y: NDArray) -> tuple[NDArray, NDArray]:
-        """C′ and ∇C′ only."""
-        gradient = np.zeros(y.shape)
-        gradient[:, self.index] = self.sign
-        return self.sign * (y[:, self.index] - self.bound), gradient
+
+def stacked_bounds(bounds: list[CoordinateBound], y: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Values (N, m), gradients (N, m, p) and Hessians (zero) of m bounds at once.
+
+    The gradients and Hessians do not depend on y: they are read-only broadcast views.
+    """
+    (count, p), m = y.shape, len(bounds)
+    index = np.array([b.index for b in bounds])
+    sign = np.array([b.sign for b in bounds])
+    value = sign * (y[:, index] - np.array([b.bound for b in bounds]))
+    gradient = np.zeros((m, p))
+    gradient[np.arange(m), index] = sign
+    return (
+        value,
+        np.broadcast_to(gradient, (count, m, p)),
+        np.broadcast_to(np.zeros((m, p, p)), (count, m, p, p)),
+    )
 
 
 def box_bounds(lower: ArrayLike, upper: ArrayLike) -> list[Constraint]:

@@ -23,6 +23,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from wam_planner.constraints import CoordinateBound, stacked_bounds
 from wam_planner.problem import (
     Constraint,
     Derivatives,
@@ -214,11 +215,14 @@ def _evaluate_terms(terms: list[LagrangianTerm], t: NDArray, y: NDArray, z: NDAr
 
 
 def knot_constraints(constraints: list[Constraint], y: NDArray) -> KnotConstraints:
+    """Values (N, m), gradients (N, m, p) and Hessians of the constraints at the knots y."""
     count, p = y.shape
     if not constraints:
         return KnotConstraints(
             np.zeros((count, 0)), np.zeros((count, 0, p)), np.zeros((count, 0, p, p))
         )
+    if all(isinstance(c, CoordinateBound) for c in constraints):
+        return KnotConstraints(*stacked_bounds(constraints, y))
     parts = [constraint(y) for constraint in constraints]
     return KnotConstraints(
         np.stack([d.value for d in parts], axis=1),
@@ -232,6 +236,8 @@ def knot_first_order(constraints: list[Constraint], y: NDArray) -> tuple[NDArray
     count, p = y.shape
     if not constraints:
         return np.zeros((count, 0)), np.zeros((count, 0, p))
+    if all(isinstance(c, CoordinateBound) for c in constraints):
+        return stacked_bounds(constraints, y)[:2]
     parts = [
         c.first_order(y) if hasattr(c, "first_order") else tuple(c(y)[:2]) for c in constraints
     ]
