@@ -64,6 +64,8 @@ def bad_requests() -> list[tuple[str, PlanConstrainedTrajectory.Request, str]]:
 def check_example_2_3(reply) -> None:
     """The A2.3 samples stay on the sphere, inside the limits, and meet the boundary data."""
     assert reply.success, reply.message
+    residuals = [float(line.split()[3]) for line in reply.message.splitlines()[3:]]
+    assert residuals[-1] <= 1e-8  # the iteration log in the reply ends converged
     trajectory = reply.trajectory
     assert trajectory.header.frame_id == BASE_FRAME
     assert tuple(trajectory.joint_names) == JOINT_NAMES

@@ -135,12 +135,13 @@ class PlannerNode(Node):
             self.get_logger().error(f"planning failed: {err!r}")
             response.success, response.message = False, f"internal error: {err}"
             return response
-        self.get_logger().info("Newton iteration log:\n" + format_log(plan.solution.log))
+        log = "Newton iteration log:\n" + format_log(plan.solution.log)
+        self.get_logger().info(log)
         self.fill(response, plan_input.start, plan_input.goal, plan)
         response.success = True
         response.message = (
             f"ok: n={plan.solution.partitions}, ‖∇J̃′‖={plan.solution.residual:.2e}, "
-            f"time scale {plan.time_scale:.3g}"
+            f"time scale {plan.time_scale:.3g}\n{log}"
         )
         return response
 

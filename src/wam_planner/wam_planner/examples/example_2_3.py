@@ -9,8 +9,9 @@ from the shoulder singularity q₂ = 0. They are given as seeds and moved onto t
 the service (``project_endpoints``).
 
 ``example_2_3 --output-dir DIR`` calls the running ``planner_node`` over DDS and exits
-non-zero with a message if the service is not available or the plan fails. The node logs
-Newton's iteration log; the example prints the reply's summary and saves the figures.
+non-zero with a message if the service is not available or the plan fails. It prints the
+reply's message (a summary and Newton's iteration log, which the node also logs) and saves
+the figures.
 """
 
 from __future__ import annotations
