@@ -21,7 +21,7 @@ payloads:
       - {name: pawn_base, shape: cylinder, radius: 0.03, length: 0.016, mass: 0.1529,
          center: [0.0, 0.0, 0.008]}
       - {name: pawn_stem_and_ball, shape: cylinder, radius: 0.006, length: 0.084, mass: 0.0471,
-         center: [0.0, 0.0, 0.06002]}
+         center: [0.0, 0.0, 0.060017]}
     tip: [0.0, 0.0, 0.102]                       # frame wam_tip, in the jr3_sensor frame
     contact_spheres: []
   dumbbell:

@@ -123,7 +123,7 @@ def test_payload_beyond_sensor_has_thesis_mass_properties():
     for name in payload_names():
         mass, com, inertia = combine_parts(payloads()["payloads"][name]["parts"])
         assert mass == pytest.approx(0.200, abs=1e-12)
-        assert np.allclose(mass * com, [0, 0, 0.00405], atol=1e-6)
+        assert np.allclose(mass * com, [0, 0, 0.00405], atol=1e-12)
         assert np.linalg.eigvalsh(inertia).min() > 0
 
 

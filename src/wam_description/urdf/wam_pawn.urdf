@@ -170,9 +170,9 @@
   </joint>
   <link name="wam_probe">
     <inertial>
-      <origin xyz="0.0 0.0 0.020250709999999998" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 0.020250003500000002" rpy="0.0 0.0 0.0" />
       <mass value="0.2" />
-      <inertia ixx="0.00016322347440584668" ixy="0.0" ixz="0.0" iyy="0.00016322347440584668" iyz="0.0" izz="6.96528e-05" />
+      <inertia ixx="0.00016321223592856424" ixy="0.0" ixz="0.0" iyy="0.00016321223592856424" iyz="0.0" izz="6.96528e-05" />
     </inertial>
     <visual>
       <origin xyz="0.0 0.0 0.008" rpy="0.0 0.0 0.0" />
@@ -181,7 +181,7 @@
       </geometry>
     </visual>
     <visual>
-      <origin xyz="0.0 0.0 0.06002" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 0.060017" rpy="0.0 0.0 0.0" />
       <geometry>
         <cylinder radius="0.006" length="0.084" />
       </geometry>
@@ -193,7 +193,7 @@
       </geometry>
     </collision>
     <collision>
-      <origin xyz="0.0 0.0 0.06002" rpy="0.0 0.0 0.0" />
+      <origin xyz="0.0 0.0 0.060017" rpy="0.0 0.0 0.0" />
       <geometry>
         <cylinder radius="0.006" length="0.084" />
       </geometry>

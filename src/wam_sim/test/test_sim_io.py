@@ -10,7 +10,7 @@ from wam_sim.sensors import probe_inertia
 from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 
 M_PROBE, M_COM = 0.200, np.array([0.0, 0.0, 0.00405])  # Eqs. C.3.2–C.3.5
-PRINTED = 1e-5  # N·m: the thesis gives m·CoM to 1e-5 kg·m (payloads.yaml: 0.00405014)
+PRINTED = 1e-8  # N, N·m: payloads.yaml meets Eqs. C.3.2-C.3.5 exactly; residual q̈ ~ 1e-9
 
 
 def holding_sim(**config) -> Simulator:
