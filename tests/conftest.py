@@ -18,6 +18,7 @@ from typing import Any
 import pytest
 
 from wam_description.node_process import NodeProcess, installed_executable
+from wam_description.node_support import ServiceCallError, call_service
 
 WORKSPACE = Path(__file__).resolve().parents[1]
 INSTALL = WORKSPACE / "install"
@@ -74,28 +75,14 @@ def ros_node(rclpy_context: None) -> Iterator[Any]:
     node.destroy_node()
 
 
-def call_service(node: Any, srv_type: Any, name: str, request: Any, timeout: float = 30.0) -> Any:
-    """Wait for service ``name`` and call it once; fail the test on timeout."""
-    import rclpy
-
-    client = node.create_client(srv_type, name)
-    try:
-        if not client.wait_for_service(timeout_sec=timeout):
-            pytest.fail(f"service {name} did not appear within {timeout} s")
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        if not future.done():
-            pytest.fail(f"service {name} did not answer within {timeout} s")
-        return future.result()
-    finally:
-        node.destroy_client(client)
-
-
 @pytest.fixture
 def service_caller(ros_node: Any) -> Callable[..., Any]:
     """``service_caller(SrvType, name, request)`` → response, over DDS."""
 
     def call(srv_type: Any, name: str, request: Any, timeout: float = 30.0) -> Any:
-        return call_service(ros_node, srv_type, name, request, timeout)
+        try:
+            return call_service(ros_node, srv_type, name, request, timeout)
+        except ServiceCallError as err:
+            pytest.fail(str(err))
 
     return call

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -43,6 +44,37 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+class ServiceCallError(RuntimeError):
+    """A service did not appear, or did not answer, within its time limit."""
+
+
+def call_service(
+    node: Node,
+    srv_type: Any,
+    name: str,
+    request: Any,
+    timeout: float,
+    answer_timeout: float | None = None,
+) -> Any:
+    """Wait up to ``timeout`` s for service ``name``, call it once, return the response.
+
+    ``answer_timeout`` (default ``timeout``) bounds the wait for the reply. The node must not
+    be spinning in another executor meanwhile. Raises :class:`ServiceCallError`.
+    """
+    answer_timeout = timeout if answer_timeout is None else answer_timeout
+    client = node.create_client(srv_type, name)
+    try:
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise ServiceCallError(f"service {name} is not available within {timeout} s")
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(node, future, timeout_sec=answer_timeout)
+        if not future.done():
+            raise ServiceCallError(f"service {name} did not answer within {answer_timeout} s")
+        return future.result()
+    finally:
+        node.destroy_client(client)
 
 
 def publish_rejections_periodically(

@@ -27,6 +27,7 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
+from wam_description.node_support import ServiceCallError, call_service
 from wam_description.transmission import wam_transmission
 from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation
@@ -112,18 +113,13 @@ class ClosedLoop(Node):
 
 
 def reset_simulator(node: Node, timeout: float) -> None:
-    client = node.create_client(ResetSimulation, names.SIM_RESET_SERVICE)
-    if not client.wait_for_service(timeout_sec=timeout):
-        sys.exit(
-            f"error: {names.SIM_RESET_SERVICE} not available within {timeout} s: start sim_node"
-        )
-    future = client.call_async(ResetSimulation.Request(joint_positions=START.tolist()))
-    executor = EventsExecutor()
-    executor.add_node(node)
-    executor.spin_until_future_complete(future, timeout_sec=timeout)
-    executor.remove_node(node)
-    if not future.done() or not future.result().success:
-        sys.exit(f"error: reset failed: {future.result().message if future.done() else 'timeout'}")
+    request = ResetSimulation.Request(joint_positions=START.tolist())
+    try:
+        response = call_service(node, ResetSimulation, names.SIM_RESET_SERVICE, request, timeout)
+    except ServiceCallError as err:
+        sys.exit(f"error: {err}: start sim_node")
+    if not response.success:
+        sys.exit(f"error: reset failed: {response.message}")
 
 
 def save_figure(truth: list[tuple[float, list[float]]], path: Path) -> float:

@@ -21,6 +21,7 @@ from geometry_msgs.msg import Quaternion, Vector3
 from scipy.spatial.transform import Rotation
 
 from wam_description.names import INTERPOLATE_ORIENTATION_SERVICE
+from wam_description.node_support import ServiceCallError, call_service
 from wam_interfaces.srv import InterpolateOrientation
 
 S2 = np.sqrt(2) / 2
@@ -46,12 +47,13 @@ def make_request(chart: str, sample_times: np.ndarray) -> InterpolateOrientation
     return request
 
 
-def call(node, client, request, timeout: float) -> InterpolateOrientation.Response:
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    if not future.done():
-        sys.exit(f"galileo_example: no answer from {INTERPOLATE_ORIENTATION_SERVICE}")
-    response = future.result()
+def call(node, request, timeout: float) -> InterpolateOrientation.Response:
+    try:
+        response = call_service(
+            node, InterpolateOrientation, INTERPOLATE_ORIENTATION_SERVICE, request, timeout
+        )
+    except ServiceCallError as err:
+        sys.exit(f"galileo_example: {err} (start it with 'ros2 run wam_interp interp_node')")
     if not response.success:
         sys.exit(f"galileo_example: request rejected: {response.message}")
     return response
@@ -131,16 +133,10 @@ def main(argv: list[str] | None = None) -> None:
     rclpy.init()
     node = rclpy.create_node("galileo_example")
     try:
-        client = node.create_client(InterpolateOrientation, INTERPOLATE_ORIENTATION_SERVICE)
-        if not client.wait_for_service(timeout_sec=args.timeout):
-            sys.exit(
-                f"galileo_example: service {INTERPOLATE_ORIENTATION_SERVICE} not available "
-                f"within {args.timeout} s (start it with 'ros2 run wam_interp interp_node')"
-            )
         results = {}
         for chart in CHARTS:
-            snapshots = as_arrays(call(node, client, make_request(chart, snapshot_times), 30))
-            response = call(node, client, make_request(chart, dense), 30)
+            snapshots = as_arrays(call(node, make_request(chart, snapshot_times), args.timeout))
+            response = call(node, make_request(chart, dense), args.timeout)
             results[chart] = {
                 "snapshots": snapshots[0],
                 "dense": as_arrays(response),

@@ -74,22 +74,22 @@ def call_planner(request, timeout: float = PLAN_TIMEOUT):
     import rclpy
 
     from wam_description.names import PLAN_TRAJECTORY_SERVICE
+    from wam_description.node_support import ServiceCallError, call_service
     from wam_interfaces.srv import PlanConstrainedTrajectory
 
     rclpy.init()
     node = rclpy.create_node("example_2_3")
     try:
-        client = node.create_client(PlanConstrainedTrajectory, PLAN_TRAJECTORY_SERVICE)
-        if not client.wait_for_service(timeout_sec=SERVICE_TIMEOUT):
-            raise RuntimeError(
-                f"the planner service {PLAN_TRAJECTORY_SERVICE} is not available "
-                "(start it with: ros2 run wam_planner planner_node)"
-            )
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-        if not future.done():
-            raise RuntimeError(f"the planner did not answer within {timeout} s")
-        return future.result()
+        return call_service(
+            node,
+            PlanConstrainedTrajectory,
+            PLAN_TRAJECTORY_SERVICE,
+            request,
+            SERVICE_TIMEOUT,
+            answer_timeout=timeout,
+        )
+    except ServiceCallError as err:
+        raise RuntimeError(f"{err} (start it with: ros2 run wam_planner planner_node)") from None
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
