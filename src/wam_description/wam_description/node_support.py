@@ -78,21 +78,39 @@ def call_service(
 
 
 def publish_rejections_periodically(
-    node: Node, counter: RejectionCounter, period: float = 1.0
+    node: Node,
+    counter: RejectionCounter,
+    period: float = 1.0,
+    counters: dict[str, dict[str, Any]] | None = None,
 ) -> None:
-    """Report ``counter`` on /diagnostics every ``period`` s (level WARN once any input failed)."""
+    """Report ``counter`` on /diagnostics every ``period`` s (level WARN once any input failed).
+
+    ``counters`` adds one OK status per entry, ``{status name: {key: value}}``, read at each
+    report (pass live dicts, e.g. timing counters the node updates).
+    """
     publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
     name = node.get_fully_qualified_name()
 
     def publish() -> None:
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.WARN if counter.total else DiagnosticStatus.OK,
-            name=f"{name}: input validation",
-            message=f"{counter.total} inputs rejected",
-            hardware_id="wam",
-            values=[KeyValue(key=k, value=v) for k, v in counter.diagnostic_values()],
-        )
-        msg = DiagnosticArray(status=[status])
+        statuses = [
+            DiagnosticStatus(
+                level=DiagnosticStatus.WARN if counter.total else DiagnosticStatus.OK,
+                name=f"{name}: input validation",
+                message=f"{counter.total} inputs rejected",
+                hardware_id="wam",
+                values=[KeyValue(key=k, value=v) for k, v in counter.diagnostic_values()],
+            )
+        ]
+        for title, values in (counters or {}).items():
+            statuses.append(
+                DiagnosticStatus(
+                    level=DiagnosticStatus.OK,
+                    name=f"{name}: {title}",
+                    hardware_id="wam",
+                    values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+                )
+            )
+        msg = DiagnosticArray(status=statuses)
         msg.header.stamp = node.get_clock().now().to_msg()
         publisher.publish(msg)
 

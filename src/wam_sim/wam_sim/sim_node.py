@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import WrenchStamped
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -42,7 +41,6 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.node_support import (
-    DIAGNOSTICS_TOPIC,
     publish_rejections_periodically,
     run_node,
 )
@@ -177,9 +175,9 @@ class SimNode(Node):
         self.create_service(
             SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE, self.on_set_disturbances
         )
-        publish_rejections_periodically(self, self.rejections, diagnostics_period)
-        self.timing_pub = pub(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_timer(diagnostics_period, self.publish_timing)
+        publish_rejections_periodically(
+            self, self.rejections, diagnostics_period, {"timing": self.timing}
+        )
         if self.lockstep:
             self.create_timer(min(self.resend_period, self.command_timeout), self.on_watchdog)
         else:
@@ -226,18 +224,6 @@ class SimNode(Node):
             w.force.x, w.force.y, w.force.z = force.tolist()
             w.torque.x, w.torque.y, w.torque.z = torque.tolist()
             self.contact_pubs[i].publish(msg)
-
-    def publish_timing(self) -> None:
-        status = DiagnosticStatus(
-            level=DiagnosticStatus.OK,
-            name=f"{self.get_fully_qualified_name()}: timing",
-            message=f"cycle {self.sim.cycle}",
-            hardware_id="wam_sim",
-            values=[KeyValue(key=k, value=str(v)) for k, v in self.timing.items()],
-        )
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.stamp(self.sim.cycle)
-        self.timing_pub.publish(msg)
 
     # --- stepping -----------------------------------------------------------------------
     def advance(self, currents: np.ndarray) -> None:
