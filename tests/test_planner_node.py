@@ -9,6 +9,7 @@ import pytest
 
 from wam_description.model import shared_model
 from wam_description.names import BASE_FRAME, JOINT_NAMES, PLAN_TRAJECTORY_SERVICE
+from wam_description.node_support import seconds
 from wam_interfaces.srv import PlanConstrainedTrajectory
 from wam_planner.examples import example_2_3
 from wam_planner.kinematics import WamKinematics
@@ -21,10 +22,6 @@ def request(**changes) -> PlanConstrainedTrajectory.Request:
     for name, value in changes.items():
         setattr(r, name, value)
     return r
-
-
-def seconds(point) -> float:
-    return point.time_from_start.sec + 1e-9 * point.time_from_start.nanosec
 
 
 def bad_requests() -> list[tuple[str, PlanConstrainedTrajectory.Request, str]]:
@@ -69,7 +66,7 @@ def check_example_2_3(reply) -> None:
     trajectory = reply.trajectory
     assert trajectory.header.frame_id == BASE_FRAME
     assert tuple(trajectory.joint_names) == JOINT_NAMES
-    t = np.array([seconds(p) for p in trajectory.points])
+    t = np.array([seconds(p.time_from_start) for p in trajectory.points])
     np.testing.assert_allclose(np.diff(t)[:-1], example_2_3.SAMPLE_PERIOD, atol=1e-9)
     q = np.array([p.positions for p in trajectory.points])
     qd = np.array([p.velocities for p in trajectory.points])

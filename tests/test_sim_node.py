@@ -17,6 +17,7 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
+from wam_description.node_support import seconds
 from wam_interfaces.msg import ContactModel, EncoderCounts, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 
@@ -72,7 +73,7 @@ class Lockstep:
         self.pub.publish(MotorCurrentCommand(cycle=self.cycle, currents=list(currents)))
 
     def on_truth(self, msg: JointState) -> None:
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = seconds(msg.header.stamp)
         self.truth[round(stamp / 1e-3)] = list(msg.position) + list(msg.velocity)
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
@@ -194,7 +195,7 @@ class Watcher:
         node.create_subscription(
             Clock,
             names.CLOCK_TOPIC,
-            lambda m: self.clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+            lambda m: self.clock.append(seconds(m.clock)),
             10,
         )
 

@@ -46,6 +46,11 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
         rclpy.try_shutdown()
 
 
+def seconds(time: Any) -> float:
+    """Seconds of a ``builtin_interfaces/Time`` or ``Duration`` (header stamps, time_from_start)."""
+    return time.sec + 1e-9 * time.nanosec
+
+
 class ServiceCallError(RuntimeError):
     """A service did not appear, or did not answer, within its time limit."""
 

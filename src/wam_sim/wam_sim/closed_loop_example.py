@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
-from wam_description.node_support import ServiceCallError, call_service
+from wam_description.node_support import ServiceCallError, call_service, seconds
 from wam_description.transmission import wam_transmission
 from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation
@@ -90,7 +90,7 @@ class ClosedLoop(Node):
         previous = np.zeros(4, dtype=np.int64) if self.counts is None else self.counts
         self.counts = self.transmission.unwrap_counts(np.asarray(msg.counts), previous)
         q = self.transmission.joint_positions_from_counts(self.counts)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        stamp = seconds(msg.header.stamp)
         if msg.cycle == self.first_cycle:
             self.t0 = stamp
         v = np.zeros(4)
@@ -108,7 +108,7 @@ class ClosedLoop(Node):
 
     def on_truth(self, msg: JointState) -> None:
         if self.first_cycle is not None:
-            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            stamp = seconds(msg.header.stamp)
             self.truth.append((stamp - self.t0, list(msg.position)))
 
 

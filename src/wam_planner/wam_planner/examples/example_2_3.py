@@ -96,9 +96,9 @@ def call_planner(request, timeout: float = PLAN_TIMEOUT):
 
 
 def _trajectory_arrays(trajectory) -> tuple[NDArray, NDArray]:
-    times = np.array(
-        [p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec for p in trajectory.points]
-    )
+    from wam_description.node_support import seconds
+
+    times = np.array([seconds(p.time_from_start) for p in trajectory.points])
     return times, np.array([p.positions for p in trajectory.points])
 
 
