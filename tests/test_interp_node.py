@@ -113,3 +113,59 @@ def test_out_of_range_parameter_stops_the_node_with_one_line(start_node):
     assert node.process.wait(30) == 2
     assert "error: parameter quaternion_norm_tolerance: -1.0 outside [0.0, 0.5]" in node.output()
     assert "Traceback" not in node.output()
+
+
+def test_live_parameters_take_effect_or_are_refused(interp_node, service_caller, parameters):
+    three_samples = galileo_request(sample_times=[0.0, 0.5, 1.0])
+    call = lambda request: service_caller(  # noqa: E731
+        InterpolateOrientation, INTERPOLATE_ORIENTATION_SERVICE, request
+    )
+    assert call(three_samples).success
+    (result,) = parameters.set("interp_node", max_sample_times=2)
+    assert result.successful, result.reason
+    reply = call(three_samples)
+    assert not reply.success and "exceed max_sample_times=2" in reply.message
+
+    (result,) = parameters.set("interp_node", quaternion_norm_tolerance=-1.0)
+    assert not result.successful
+    assert "quaternion_norm_tolerance" in result.reason and "-1.0" in result.reason
+    (result,) = parameters.set("interp_node", max_sample_times="many")
+    assert not result.successful  # wrong type
+    q = list(galileo_request().orientations)
+    nearly_unit = galileo_request(
+        orientations=[q[0], scaled(q[1], 1.001), q[2]], sample_times=[0.5]
+    )
+    assert call(nearly_unit).success  # the refused tolerance did not take effect
+
+    (descriptor,) = parameters.describe("interp_node", "quaternion_norm_tolerance")
+    assert "normalised" in descriptor.description
+    assert descriptor.floating_point_range[0].from_value == 0.0
+    assert descriptor.floating_point_range[0].to_value == 0.5
+    assert interp_node.output().count("refused parameter change") == 2
+
+
+def test_namespaces_do_not_collide_and_remaps_are_obeyed(start_node, ros_node, namespace):
+    from wam_description.node_support import call_service
+
+    start_node("wam_interp", "interp_node", "--ros-args", "-r", "__ns:=" + namespace + "/a")
+    remapped = start_node(
+        "wam_interp",
+        "interp_node",
+        "--ros-args",
+        "-r",
+        "__ns:=" + namespace + "/b",
+        "-r",
+        f"{INTERPOLATE_ORIENTATION_SERVICE}:=orientation_service",
+        "-p",
+        "max_sample_times:=2",
+    )
+    one_sample = galileo_request(sample_times=[0.5])
+    three = galileo_request(sample_times=[0.0, 0.5, 1.0])
+    a = f"a/{INTERPOLATE_ORIENTATION_SERVICE}"
+    b = "b/orientation_service"
+    call = lambda name, r: call_service(ros_node, InterpolateOrientation, name, r, 30.0)  # noqa: E731
+    assert call(a, three).success  # node a: default max_sample_times
+    assert call(b, one_sample).success
+    assert not call(b, three).success  # node b, reached by its remapped name only
+    assert ros_node.count_services(f"{namespace}/b/{INTERPOLATE_ORIENTATION_SERVICE}") == 0
+    assert f"serves: {namespace}/b/orientation_service" in remapped.output()

@@ -60,7 +60,7 @@ class Lockstep:
         node.create_subscription(
             JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, self.on_truth, RELIABLE
         )
-        node.create_subscription(DiagnosticArray, "/diagnostics", self.on_diagnostics, 10)
+        node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_diagnostics, 10)
 
     def on_counts(self, msg: EncoderCounts) -> None:
         assert msg.counter_bits == 24 and msg.counts_per_revolution == 4096

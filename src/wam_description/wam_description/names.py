@@ -2,6 +2,11 @@
 
 Every node, test, example and script imports its topic, service, action and frame names
 from here, so that renaming one is a one-line change.
+
+Graph names are relative (no leading ``/``), as ROS 2 recommends: a node resolves them in its
+namespace, so ``wam/joint_states`` is ``/wam/joint_states`` for a node in the root namespace
+and ``/arm2/wam/joint_states`` in namespace ``/arm2``, and remapping (``-r from:=to``) works as
+usual. Only the graph-wide names stay absolute: ``/clock`` and ``/diagnostics``.
 """
 
 from typing import Final
@@ -17,28 +22,29 @@ DUMBBELL_SPHERE_FRAMES: Final = ("wam_dumbbell_sphere1", "wam_dumbbell_sphere2")
 JOINT_NAMES: Final = ("wam_j1", "wam_j2", "wam_j3", "wam_j4")
 
 # --- Services ------------------------------------------------------------------------
-INTERPOLATE_ORIENTATION_SERVICE: Final = "/wam/interpolate_orientation"
-PLAN_TRAJECTORY_SERVICE: Final = "/wam/plan_trajectory"
-CALIBRATE_FORCE_SENSOR_SERVICE: Final = "/wam/ft/calibrate"
-SIM_RESET_SERVICE: Final = "/wam_sim/reset"
-SIM_SET_ENVIRONMENT_SERVICE: Final = "/wam_sim/set_environment"
-SIM_SET_DISTURBANCES_SERVICE: Final = "/wam_sim/set_disturbances"
+INTERPOLATE_ORIENTATION_SERVICE: Final = "wam/interpolate_orientation"
+PLAN_TRAJECTORY_SERVICE: Final = "wam/plan_trajectory"
+CALIBRATE_FORCE_SENSOR_SERVICE: Final = "wam/ft/calibrate"
+SIM_RESET_SERVICE: Final = "wam_sim/reset"
+SIM_SET_ENVIRONMENT_SERVICE: Final = "wam_sim/set_environment"
+SIM_SET_DISTURBANCES_SERVICE: Final = "wam_sim/set_disturbances"
 
 # --- Actions -------------------------------------------------------------------------
-EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "/wam/execute_hybrid_trajectory"
+EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "wam/execute_hybrid_trajectory"
 
 # --- Topics: motor-level I/O (ServoToGo card, simulated or real) ------------------------
-ENCODER_COUNTS_TOPIC: Final = "/wam/motors/encoder_counts"
-MOTOR_CURRENT_COMMAND_TOPIC: Final = "/wam/motors/current_command"
+ENCODER_COUNTS_TOPIC: Final = "wam/motors/encoder_counts"
+MOTOR_CURRENT_COMMAND_TOPIC: Final = "wam/motors/current_command"
 # --- Topics: joint level ---------------------------------------------------------------
-JOINT_STATES_TOPIC: Final = "/wam/joint_states"
-JOINT_TORQUE_COMMAND_TOPIC: Final = "/wam/joint_torque_command"
+JOINT_STATES_TOPIC: Final = "wam/joint_states"
+JOINT_TORQUE_COMMAND_TOPIC: Final = "wam/joint_torque_command"
 # --- Topics: force sensor ----------------------------------------------------------------
-FT_RAW_TOPIC: Final = "/wam/ft/raw"
-FT_COMPENSATED_TOPIC: Final = "/wam/ft/compensated"
+FT_RAW_TOPIC: Final = "wam/ft/raw"
+FT_COMPENSATED_TOPIC: Final = "wam/ft/compensated"
 CLOCK_TOPIC: Final = "/clock"
+DIAGNOSTICS_TOPIC: Final = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, graph-wide
 # --- Topics: simulator ground truth (evaluation only, never used by controllers) ---------
-SIM_GROUND_TRUTH_NAMESPACE: Final = "/wam_sim/ground_truth"
+SIM_GROUND_TRUTH_NAMESPACE: Final = "wam_sim/ground_truth"
 SIM_GROUND_TRUTH_JOINT_STATES_TOPIC: Final = SIM_GROUND_TRUTH_NAMESPACE + "/joint_states"
 SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC: Final = (
     SIM_GROUND_TRUTH_NAMESPACE + "/joint_accelerations"

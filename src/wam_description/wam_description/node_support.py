@@ -1,12 +1,21 @@
-"""Small pieces every node of the suite shares: start-up/shutdown and diagnostics.
+"""Small pieces every node of the suite shares: start-up/shutdown, names and diagnostics.
 
 This is the only module of wam_description that imports rclpy; the model and the
 mathematics stay ROS-free.
+
+Shutdown: rclpy's own SIGINT handler shuts the context down at once, while callbacks may still
+run (timers then die with "[FATAL] Exception in 'timers' callback"). :func:`run_node` installs
+no rclpy handler instead: SIGINT/SIGTERM set a flag, the spin loop (``spin_once`` with a
+timeout, which the EventsExecutor needs) ends, and the executor, the node and the context are
+taken down in that order, so the process exits with status 0, no traceback, and its Fast DDS
+shared memory released.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
+import threading
 from collections.abc import Callable
 from typing import Any
 
@@ -14,20 +23,49 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+from rclpy.timer import Timer
+from rclpy.utilities import remove_ros_args
 
+from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
-DIAGNOSTICS_TOPIC = "/diagnostics"
+SPIN_TIMEOUT = 0.1  # s: how soon a stop request is noticed
+# Interfaces every rclpy node has; log_interfaces leaves them out.
+_STANDARD_TOPICS = ("/rosout", "/parameter_events")
+_PARAMETER_SERVICES = (
+    "describe_parameters",
+    "get_parameter_types",
+    "get_parameters",
+    "get_type_description",
+    "list_parameters",
+    "set_parameters",
+    "set_parameters_atomically",
+)
+
+
+def _stop_on_signals() -> threading.Event:
+    """An event set by SIGINT or SIGTERM (Python handlers: no exception inside callbacks)."""
+    stop = threading.Event()
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
 
 
 def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
-    """``main()`` body of a node executable: init, spin until Ctrl-C/SIGINT, clean shutdown.
+    """``main()`` body of a node executable: init, spin until SIGINT/SIGTERM, clean shutdown.
 
-    Destroying the node and shutting rclpy down on SIGINT (instead of dying) releases the
-    Fast DDS shared-memory segments, which a killed process would leak.
+    ROS arguments (``--ros-args -r __ns:=/ns -p name:=value ...``) are taken from
+    ``sys.argv``. A bad parameter (:class:`InputError` from the node's constructor) stops the
+    process with one line on stderr and exit status 2; a signal ends it with status 0.
     """
-    rclpy.init()
-    node = None
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = _stop_on_signals()
+    node = executor = None
     try:
         try:
             node = make_node()
@@ -36,14 +74,54 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
             raise SystemExit(2) from None
         executor = executor_factory()
         executor.add_node(node)
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        while not stop.is_set() and rclpy.ok():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    except ExternalShutdownException:
         pass
     finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def run_script(main: Callable[[list[str]], None]) -> None:
+    """``main()`` body of an example or tool: ``main(argv)`` with the ROS arguments removed.
+
+    rclpy is initialised with the ROS arguments of ``sys.argv`` (so ``--ros-args -r
+    __ns:=/ns`` puts the script's nodes in that namespace, like ``ros2 run``); Ctrl-C ends
+    the script with status 0 and the word "interrupted" instead of a traceback.
+    """
+    rclpy.init(args=sys.argv)
+    try:
+        main(remove_ros_args(sys.argv)[1:])
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print("interrupted", file=sys.stderr)
+    finally:
+        rclpy.try_shutdown()
+
+
+def log_interfaces(node: Node, actions: tuple[str, ...] = ()) -> None:
+    """Log the node's resolved interface names (namespace and remappings applied).
+
+    ``actions``: the names given to its action servers (rclpy does not list those).
+    """
+    own = node.get_fully_qualified_name()
+    parameter_services = {f"{own}/{name}" for name in _PARAMETER_SERVICES}
+
+    lines = {
+        "publishes": sorted({p.topic_name for p in node.publishers} - set(_STANDARD_TOPICS)),
+        "subscribes": sorted({s.topic_name for s in node.subscriptions}),
+        "serves": sorted(
+            {node.resolve_service_name(s.srv_name) for s in node.services} - parameter_services
+        ),
+        "calls": sorted({node.resolve_service_name(c.srv_name) for c in node.clients}),
+        "actions": sorted(node.resolve_topic_name(a) for a in actions),
+    }
+    for kind, names_ in lines.items():
+        if names_:
+            node.get_logger().info(f"{kind}: {', '.join(names_)}")
 
 
 def seconds(time: Any) -> float:
@@ -87,11 +165,12 @@ def publish_rejections_periodically(
     counter: RejectionCounter,
     period: float = 1.0,
     counters: dict[str, dict[str, Any]] | None = None,
-) -> None:
+) -> Timer:
     """Report ``counter`` on /diagnostics every ``period`` s (level WARN once any input failed).
 
     ``counters`` adds one OK status per entry, ``{status name: {key: value}}``, read at each
-    report (pass live dicts, e.g. timing counters the node updates).
+    report (pass live dicts, e.g. timing counters the node updates). Returns the timer (its
+    ``timer_period_ns`` may be changed, e.g. by a live parameter).
     """
     publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
     name = node.get_fully_qualified_name()
@@ -119,4 +198,4 @@ def publish_rejections_periodically(
         msg.header.stamp = node.get_clock().now().to_msg()
         publisher.publish(msg)
 
-    node.create_timer(period, publish)
+    return node.create_timer(period, publish)

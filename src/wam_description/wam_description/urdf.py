@@ -255,12 +255,12 @@ def urdf_path(payload: str) -> Path:
     return data_dir("urdf") / f"wam_{payload}.urdf"
 
 
-def main() -> None:
+def run(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description="Write urdf/wam_<payload>.urdf from the reference")
     parser.add_argument(
         "--output-dir", type=Path, default=Path(__file__).resolve().parents[1] / "urdf"
     )
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     args.output_dir.mkdir(parents=True, exist_ok=True)
     for payload in payload_names():
         path = args.output_dir / f"wam_{payload}.urdf"
@@ -268,5 +268,7 @@ def main() -> None:
         print(f"wrote {path}")
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)

@@ -9,6 +9,7 @@ published on /diagnostics. Angular velocities are world-frame (ξ = hat(ω) R, E
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Quaternion, Vector3
@@ -17,8 +18,12 @@ from rclpy.node import Node
 from scipy.spatial.transform import Rotation
 
 from wam_description.names import INTERPOLATE_ORIENTATION_SERVICE
-from wam_description.node_support import publish_rejections_periodically, run_node
-from wam_description.parameters import declare_defaults
+from wam_description.node_support import (
+    log_interfaces,
+    publish_rejections_periodically,
+    run_node,
+)
+from wam_description.parameters import LiveParameters, Spec
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.validation import finite_vector
 from wam_interfaces.srv import InterpolateOrientation
@@ -27,10 +32,17 @@ from wam_interp.interpolation import RollingInterpolator
 from wam_interp.so3 import OutsideDomainError
 
 NODE_NAME = "interp_node"
-PARAMETER_RANGES = {
-    "quaternion_norm_tolerance": (0.0, 0.5),
-    "max_sample_times": (1, 10_000_000),
-    "diagnostics_period": (0.01, None),
+PARAMETERS = {
+    "quaternion_norm_tolerance": Spec(
+        "Quaternions whose norm differs from 1 by more than this are rejected; closer ones "
+        "are normalised.",
+        low=0.0,
+        high=0.5,
+    ),
+    "max_sample_times": Spec("Upper bound on sample_times per request.", low=1, high=10_000_000),
+    "diagnostics_period": Spec(
+        "Period (s) of the rejection counts on /diagnostics.", low=0.01, high=3600.0
+    ),
 }
 
 
@@ -84,17 +96,27 @@ def _vectors(array: NDArray) -> list[Vector3]:
 
 
 class InterpNode(Node):
-    """Service /wam/interpolate_orientation: orientations, ω and ω̇ at sample times."""
+    """Service wam/interpolate_orientation: orientations, ω and ω̇ at sample times."""
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        self.params = declare_defaults(self, "wam_interp", NODE_NAME, PARAMETER_RANGES)
         self.rejections = RejectionCounter()
-        publish_rejections_periodically(self, self.rejections, self.params["diagnostics_period"])
+        self.diagnostics_timer = None
+        self.params = LiveParameters(
+            self, "wam_interp", NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        self.diagnostics_timer = publish_rejections_periodically(
+            self, self.rejections, self.params["diagnostics_period"]
+        )
         self.create_service(
             InterpolateOrientation, INTERPOLATE_ORIENTATION_SERVICE, self.on_request
         )
-        self.get_logger().info(f"serving {INTERPOLATE_ORIENTATION_SERVICE}")
+        log_interfaces(self)
+
+    def _apply_parameters(self, values: dict[str, Any]) -> None:
+        """Every parameter is live: the request checks read ``self.params`` per request."""
+        if self.diagnostics_timer is not None:
+            self.diagnostics_timer.timer_period_ns = round(values["diagnostics_period"] * 1e9)
 
     def on_request(
         self, request: InterpolateOrientation.Request, response: InterpolateOrientation.Response

@@ -21,7 +21,11 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_description.model import shared_model
 from wam_description.names import BASE_FRAME, JOINT_NAMES, PLAN_TRAJECTORY_SERVICE
-from wam_description.node_support import publish_rejections_periodically, run_node
+from wam_description.node_support import (
+    log_interfaces,
+    publish_rejections_periodically,
+    run_node,
+)
 from wam_description.parameters import declare_defaults
 from wam_description.rejections import InputError, RejectionCounter
 from wam_interfaces.srv import PlanConstrainedTrajectory
@@ -114,7 +118,7 @@ class PlannerNode(Node):
             self.on_request,
             callback_group=MutuallyExclusiveCallbackGroup(),
         )
-        self.get_logger().info(f"serving {PLAN_TRAJECTORY_SERVICE}")
+        log_interfaces(self)
 
     def on_request(
         self,

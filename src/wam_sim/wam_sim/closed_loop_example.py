@@ -19,7 +19,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -27,7 +26,7 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
-from wam_description.node_support import ServiceCallError, call_service, seconds
+from wam_description.node_support import ServiceCallError, call_service, run_script, seconds
 from wam_description.transmission import wam_transmission
 from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation
@@ -148,14 +147,13 @@ def save_figure(truth: list[tuple[float, list[float]]], path: Path) -> float:
     return rms
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     parser.add_argument("--seconds", type=float, default=3.0, help="sim time to run (s)")
     parser.add_argument("--timeout", type=float, default=20.0)
     parser.add_argument("--no-figure", action="store_true", help="only report the loop rate")
     args = parser.parse_args(argv)
-    rclpy.init()
     node = ClosedLoop(cycles=round(args.seconds / 1e-3))
     try:
         reset_simulator(node, args.timeout)
@@ -176,8 +174,7 @@ def main(argv: list[str] | None = None) -> None:
             print(f"RMS joint tracking error {rms * 1e3:.3f} mrad; figure in {args.output_dir}")
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    run_script(run)

@@ -105,12 +105,14 @@ def plot(output_dir: Path) -> list[Path]:
     return paths
 
 
-def main() -> None:
+def run(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=Path("sim_figures"))
-    for path in plot(parser.parse_args().output_dir):
+    for path in plot(parser.parse_args(argv).output_dir):
         print(f"wrote {path}")
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)

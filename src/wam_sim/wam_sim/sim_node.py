@@ -41,6 +41,7 @@ from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.node_support import (
+    log_interfaces,
     publish_rejections_periodically,
     run_node,
 )
@@ -137,6 +138,7 @@ class SimNode(Node):
             f"{p['timing_mode']} simulation of the WAM with the {self.sim.config.payload}, "
             f"T = {self.sim.config.period * 1e3:g} ms"
         )
+        log_interfaces(self)
 
     # --- set-up --------------------------------------------------------------------------
     def _make_messages(self) -> None:

@@ -21,7 +21,7 @@ from geometry_msgs.msg import Quaternion, Vector3
 from scipy.spatial.transform import Rotation
 
 from wam_description.names import INTERPOLATE_ORIENTATION_SERVICE
-from wam_description.node_support import ServiceCallError, call_service
+from wam_description.node_support import ServiceCallError, call_service, run_script
 from wam_interfaces.srv import InterpolateOrientation
 
 S2 = np.sqrt(2) / 2
@@ -121,7 +121,8 @@ def save_figures(results: dict, dense: np.ndarray, snapshot_times: np.ndarray, o
     plt.close(fig)
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(argv: list[str]) -> None:
+    """The example; rclpy is initialised by :func:`main` (``run_script``)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     parser.add_argument("--timeout", type=float, default=10.0, help="service wait (s)")
@@ -130,7 +131,6 @@ def main(argv: list[str] | None = None) -> None:
 
     snapshot_times = np.linspace(TIMES[0], TIMES[-1], SNAPSHOTS)
     dense = np.linspace(TIMES[0], TIMES[-1], 401)
-    rclpy.init()
     node = rclpy.create_node("galileo_example")
     try:
         results = {}
@@ -149,6 +149,9 @@ def main(argv: list[str] | None = None) -> None:
             )
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
     save_figures(results, dense, snapshot_times, args.output_dir)
     print(f"figures saved in {args.output_dir}/: galileo_snapshots.png, galileo_rates.png")
+
+
+def main() -> None:
+    run_script(run)

@@ -37,7 +37,7 @@ def relative_error(solution: Solution) -> float:
     return float(np.max(np.abs(error)) / np.max(np.abs(fine)))
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(argv: list[str]) -> None:
     out = output_directory(__doc__.splitlines()[0], argv)
     solutions = {points: solve_cubic(points) for points in POINT_COUNTS}
     for points, solution in solutions.items():
@@ -58,5 +58,7 @@ def main(argv: list[str] | None = None) -> None:
     save(figure, out / "fig_2_6_error.png")
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)

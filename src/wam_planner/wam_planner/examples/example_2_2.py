@@ -44,7 +44,7 @@ def solve_sphere(partitions: int = PARTITIONS) -> Solution:
     return solve(problem(), partitions, initial_guess=geodesic)
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(argv: list[str]) -> None:
     out = output_directory(__doc__.splitlines()[0], argv)
     solution = solve_sphere()
     print(format_log(solution.log))
@@ -63,5 +63,7 @@ def main(argv: list[str] | None = None) -> None:
     save(figure, out / "fig_2_7_sphere.png")
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)

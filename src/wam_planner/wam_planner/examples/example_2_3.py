@@ -77,7 +77,6 @@ def call_planner(request, timeout: float = PLAN_TIMEOUT):
     from wam_description.node_support import ServiceCallError, call_service
     from wam_interfaces.srv import PlanConstrainedTrajectory
 
-    rclpy.init()
     node = rclpy.create_node("example_2_3")
     try:
         return call_service(
@@ -92,7 +91,6 @@ def call_planner(request, timeout: float = PLAN_TIMEOUT):
         raise RuntimeError(f"{err} (start it with: ros2 run wam_planner planner_node)") from None
     finally:
         node.destroy_node()
-        rclpy.try_shutdown()
 
 
 def _trajectory_arrays(trajectory) -> tuple[NDArray, NDArray]:
@@ -153,7 +151,7 @@ def path_figure(reply, out) -> None:
     save(figure, out / "fig_2_12_end_effector_path.png")
 
 
-def main(argv: list[str] | None = None) -> None:
+def run(argv: list[str]) -> None:
     out = output_directory(__doc__.splitlines()[0], argv)
     try:
         reply = call_planner(service_request())
@@ -173,5 +171,7 @@ def main(argv: list[str] | None = None) -> None:
     path_figure(reply, out)
 
 
-if __name__ == "__main__":
-    main()
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)
