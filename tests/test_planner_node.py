@@ -118,9 +118,22 @@ def test_no_convergence_is_reported(start_node, service_caller):
 
 def test_bad_parameters_stop_the_node_with_one_line(start_node):
     for argument, expected in (
-        ("payload:=anvil", "error: parameter payload: unknown payload 'anvil'"),
+        ("payload:=anvil", "error: parameter payload: 'anvil' is not one of ['pawn', 'dumbbell']"),
         ("newton_tolerance:=0.5", "error: parameter newton_tolerance: 0.5 outside"),
     ):
         node = start_node("wam_planner", "planner_node", "--ros-args", "-p", argument)
         assert node.process.wait(30) == 2
         assert expected in node.output() and "Traceback" not in node.output()
+
+
+def test_live_parameters_take_effect_or_are_refused(planner_node, service_caller, parameters):
+    (result,) = parameters.set("planner_node", newton_max_iterations=1)
+    assert result.successful, result.reason
+    reply = service_caller(PlanConstrainedTrajectory, PLAN_TRAJECTORY_SERVICE, request(), TIMEOUT)
+    assert "no convergence within 1 Newton iterations" in reply.message
+    (result,) = parameters.set("planner_node", default_time_partitions=2048)
+    assert not result.successful and "above max_time_partitions" in result.reason
+    (result,) = parameters.set("planner_node", payload="dumbbell")
+    assert not result.successful and "read-only" in result.reason
+    (descriptor,) = parameters.describe("planner_node", "payload")
+    assert descriptor.read_only and "dumbbell" in descriptor.additional_constraints

@@ -216,3 +216,18 @@ def test_real_time_mode_free_runs(start_node, ros_node):
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
     assert node.alive()
+
+
+def test_live_parameters_take_effect_or_are_refused(start_node, ros_node, parameters):
+    start_node("wam_sim", "sim_node", *ARGS)  # waits 60 s for a command before stepping
+    seen = Watcher(ros_node)
+    spin_until(ros_node, lambda: len(seen.cycles) >= 1)
+    (result,) = parameters.set("sim_node", command_timeout=0.05)
+    assert result.successful, result.reason
+    spin_until(ros_node, lambda: len(set(seen.cycles)) >= 4)  # now steps on the timeout
+    (result,) = parameters.set("sim_node", control_period=0.002)
+    assert not result.successful and "read-only" in result.reason
+    (result,) = parameters.set("sim_node", initial_positions=[0.0, 5.0, 0.0, 0.0])
+    assert not result.successful and "initial_positions" in result.reason
+    (descriptor,) = parameters.describe("sim_node", "control_period")
+    assert descriptor.read_only and descriptor.description.startswith("Control period")

@@ -33,10 +33,6 @@ from wam_description.rejections import InputError, RejectionCounter
 Range = tuple[float | None, float | None]
 
 
-class _DeclaresParameters(Protocol):
-    def declare_parameter(self, name: str, value: Any = ...) -> Any: ...
-
-
 def config_path(package: str) -> Path:
     """The installed parameter file ``share/<package>/config/<package>.yaml``."""
     return Path(get_package_share_directory(package)) / "config" / f"{package}.yaml"
@@ -70,30 +66,6 @@ def check_range(name: str, value: Any, bounds: Range) -> None:
     for number in value if isinstance(value, list | tuple) else [value]:
         if (low is not None and number < low) or (high is not None and number > high):
             raise InputError(f"parameter {name}: {value!r} outside [{low}, {high}]")
-
-
-def declare_defaults(
-    node: _DeclaresParameters,
-    package: str,
-    node_name: str,
-    ranges: dict[str, Range] | None = None,
-) -> dict[str, Any]:
-    """Declare every default of ``node_name`` on ``node``; return the values in effect.
-
-    Values given on the command line or in a ``--params-file`` override the defaults, and
-    the returned dict holds what the node will actually use. An override of the wrong type,
-    or a number outside its entry of ``ranges`` (``{name: (low, high)}``, either bound may be
-    ``None``), raises :class:`InputError` naming the parameter.
-    """
-    values = {}
-    for name, default in node_defaults(package, node_name).items():
-        try:
-            values[name] = node.declare_parameter(name, default).value
-        except Exception as err:  # rclpy's InvalidParameterTypeException and kin
-            raise InputError(f"parameter {name}: {err}") from None
-        if ranges and name in ranges:
-            check_range(name, values[name], ranges[name])
-    return values
 
 
 @dataclass(frozen=True)
@@ -238,7 +210,7 @@ class LiveParameters:
             shape, element = expected
             wanted = f"a list of {element}" if shape == "array" else f"a {element}"
             raise InputError(f"parameter {name}: {value!r} is not {wanted}")
-        self.specs[name].check(name, value)
+        self.specs[name].check(name, _plain(value))
 
     def _refused(self, err: InputError) -> None:
         if self._rejections is not None:
@@ -270,6 +242,9 @@ class LiveParameters:
         except InputError as err:
             self._refused(err)
             return SetParametersResult(successful=False, reason=str(err))
+        except Exception as err:  # a bug in apply() must not take the node down
+            self._logger.error(f"applying {changes} failed: {err!r}")
+            return SetParametersResult(successful=False, reason=f"internal error: {err}")
         for name, value in changes.items():
             self._logger.info(f"parameter {name} := {value!r}")
         self.values = candidate

@@ -12,6 +12,8 @@ queue) while its other callbacks (diagnostics) keep running.
 
 from __future__ import annotations
 
+from typing import Any
+
 from builtin_interfaces.msg import Duration
 from numpy.typing import NDArray
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -26,7 +28,8 @@ from wam_description.node_support import (
     publish_rejections_periodically,
     run_node,
 )
-from wam_description.parameters import declare_defaults
+from wam_description.parameters import LiveParameters, Spec
+from wam_description.reference import payload_names
 from wam_description.rejections import InputError, RejectionCounter
 from wam_interfaces.srv import PlanConstrainedTrajectory
 from wam_planner.interpolation import InterpolationError
@@ -41,19 +44,55 @@ from wam_planner.planner import Plan, Planner, PlannerSettings, VelocityLimitErr
 from wam_planner.problem import ConstraintViolationError
 
 NODE_NAME = "planner_node"
-PARAMETER_RANGES = {
-    "default_time_partitions": (2, 4096),
-    "max_time_partitions": (2, 4096),
-    "default_sample_period": (1e-5, 1.0),
-    "max_samples": (2, 10_000_000),
-    "surface_tolerance": (0.0, 0.1),
-    "normal_tolerance": (0.0, 0.5),
-    "tangent_tolerance": (0.0, 1.0),
-    "newton_tolerance": (1e-14, 1e-2),
-    "newton_max_iterations": (1, 10_000),
-    "interpolation_tolerance": (1e-14, 1e-3),
-    "velocity_limit_fraction": (0.01, 1.0),
-    "diagnostics_period": (0.01, None),
+PARAMETERS = {
+    "payload": Spec(
+        "Robot model: the wam_description payload on the JR3 sensor.",
+        choices=payload_names(),
+        read_only=True,
+    ),
+    "default_time_partitions": Spec(
+        "n of the final Newton round when a request leaves time_partitions at 0.",
+        low=2,
+        high=4096,
+    ),
+    "max_time_partitions": Spec(
+        "Largest n a request may ask for (A2.2 doubles n up to it).", low=2, high=4096
+    ),
+    "default_sample_period": Spec(
+        "Sample period (s) when a request leaves sample_period at 0.", low=1e-5, high=1.0
+    ),
+    "max_samples": Spec("Largest number of samples one reply may hold.", low=2, high=10_000_000),
+    "surface_tolerance": Spec(
+        "Start/goal may be this far (m) off the surface without project_endpoints.",
+        low=0.0,
+        high=0.1,
+    ),
+    "normal_tolerance": Spec(
+        "A plane normal whose length differs from 1 by at most this is normalised.",
+        low=0.0,
+        high=0.5,
+    ),
+    "tangent_tolerance": Spec(
+        "Largest end-effector speed (m/s) normal to the surface allowed in the boundary "
+        "velocities.",
+        low=0.0,
+        high=1.0,
+    ),
+    "newton_tolerance": Spec("Newton: ‖∇J̃′‖ tolerance at the final n.", low=1e-14, high=1e-2),
+    "newton_max_iterations": Spec("Newton: iteration budget per solve.", low=1, high=10_000),
+    "interpolation_tolerance": Spec(
+        "Eq. 2.4.10 correction: stop when every sample is this close (m) to the surface path.",
+        low=1e-14,
+        high=1e-3,
+    ),
+    "velocity_limit_fraction": Spec(
+        "Time scaling keeps joint speeds within this fraction of the model's velocity limits.",
+        low=0.01,
+        high=1.0,
+    ),
+    "diagnostics_period": Spec(
+        "Period (s) of the rejection counts on /diagnostics.", low=0.01, high=3600.0
+    ),
 }
 PLANNING_ERRORS = (
     ConstraintViolationError,
@@ -86,10 +125,28 @@ class PlannerNode(Node):
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        p = declare_defaults(self, "wam_planner", NODE_NAME, PARAMETER_RANGES)
+        self.rejections = RejectionCounter()
+        self.diagnostics_timer = None
+        self.params = LiveParameters(
+            self, "wam_planner", NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        self.diagnostics_timer = publish_rejections_periodically(
+            self, self.rejections, self.params["diagnostics_period"]
+        )
+        self.create_service(
+            PlanConstrainedTrajectory,
+            PLAN_TRAJECTORY_SERVICE,
+            self.on_request,
+            callback_group=MutuallyExclusiveCallbackGroup(),
+        )
+        log_interfaces(self)
+
+    def _apply_parameters(self, p: dict[str, Any]) -> None:
+        """All but the payload are live: the next request uses the new limits and settings
+        (a plan in progress finishes with the old ones)."""
         if p["default_time_partitions"] > p["max_time_partitions"]:
             raise InputError("parameter default_time_partitions: above max_time_partitions")
-        self.limits = RequestLimits(
+        limits = RequestLimits(
             p["default_time_partitions"],
             p["max_time_partitions"],
             p["default_sample_period"],
@@ -105,20 +162,9 @@ class PlannerNode(Node):
             interpolation_tolerance=p["interpolation_tolerance"],
             velocity_limit_fraction=p["velocity_limit_fraction"],
         )
-        try:
-            model = shared_model(p["payload"])
-        except ValueError as err:
-            raise InputError(f"parameter payload: {err}") from None
-        self.planner = Planner(model, settings)
-        self.rejections = RejectionCounter()
-        publish_rejections_periodically(self, self.rejections, p["diagnostics_period"])
-        self.create_service(
-            PlanConstrainedTrajectory,
-            PLAN_TRAJECTORY_SERVICE,
-            self.on_request,
-            callback_group=MutuallyExclusiveCallbackGroup(),
-        )
-        log_interfaces(self)
+        self.limits, self.planner = limits, Planner(shared_model(p["payload"]), settings)
+        if self.diagnostics_timer is not None:
+            self.diagnostics_timer.timer_period_ns = round(p["diagnostics_period"] * 1e9)
 
     def on_request(
         self,

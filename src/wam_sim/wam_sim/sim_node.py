@@ -40,12 +40,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from wam_description import names
+from wam_description.model import shared_model
 from wam_description.node_support import (
     log_interfaces,
     publish_rejections_periodically,
     run_node,
 )
-from wam_description.parameters import declare_defaults
+from wam_description.parameters import LiveParameters, Spec
+from wam_description.reference import payload_names
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.validation import positive
 from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
@@ -57,6 +59,90 @@ from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConf
 NODE_NAME = "sim_node"
 TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
+_RESTART = "Fixed for the simulator's life (restart to change)."
+PARAMETERS = {
+    "payload": Spec(
+        "Probe on the JR3 sensor: pawn (plane contact, §4.4) or dumbbell (dual walls, §4.5).",
+        choices=payload_names(),
+        read_only=True,
+    ),
+    "timing_mode": Spec(
+        "lockstep: cycle k is integrated once its command arrived; real_time: wall-clock rate.",
+        choices=TIMING_MODES,
+        read_only=True,
+    ),
+    "control_period": Spec(f"Control period T (s). {_RESTART}", 1e-5, 0.1, read_only=True),
+    "substeps": Spec(f"RK4 sub-steps per control period. {_RESTART}", 1, 1000, read_only=True),
+    "gravity": Spec(f"Gravity on. {_RESTART}", read_only=True),
+    "baumgarte_frequency": Spec(
+        f"Natural frequency (rad/s) of the drift stabilisation. {_RESTART}",
+        1e-3,
+        1e5,
+        read_only=True,
+    ),
+    "command_timeout": Spec(
+        "Lockstep: integrate with the held command after this long (s) without one.", 1e-3, 3600.0
+    ),
+    "resend_period": Spec(
+        "Lockstep: republish the waiting cycle's sensors this often (s).", 1e-3, 60.0
+    ),
+    "initial_positions": Spec(
+        "Joint configuration (rad) at start-up and after a divergence reset.", -3.2, 3.2
+    ),
+    "seed": Spec(f"Seed of the noise streams. {_RESTART}", 0, 2**63 - 1, read_only=True),
+    "command_limit": Spec(
+        f"Commands with |I| above this (A) are rejected. {_RESTART}", 1e-3, 100.0, read_only=True
+    ),
+    "viscous_friction_scale": Spec(
+        f"Scale of the joint viscous friction of wam4.yaml. {_RESTART}", 1e-6, 100.0, read_only=True
+    ),
+    "coulomb_friction": Spec(
+        f"Joint Coulomb friction (N·m). {_RESTART}", 0.0, 100.0, read_only=True
+    ),
+    "coulomb_smoothing_speed": Spec(
+        f"Speed (rad/s) below which Coulomb friction is smoothed. {_RESTART}",
+        1e-6,
+        10.0,
+        read_only=True,
+    ),
+    "joint_stop_stiffness": Spec(
+        f"Joint-stop spring (N·m/rad). {_RESTART}", 1e-3, 1e7, read_only=True
+    ),
+    "joint_stop_damping": Spec(
+        f"Joint-stop damper (N·m·s/rad). {_RESTART}", 0.0, 1e5, read_only=True
+    ),
+    "ripple.fluctuation_fraction": Spec(
+        f"Eq. C.1.1 f₁ amplitude relative to K_t. {_RESTART}", 0.0, 1.0, read_only=True
+    ),
+    "ripple.fluctuation_periods": Spec(
+        f"Eq. C.1.1 f₁ cycles per motor revolution. {_RESTART}", 0, 4096, read_only=True
+    ),
+    "ripple.cogging_torque": Spec(
+        f"Eq. C.1.1 f₂ amplitude (N·m at the motor). {_RESTART}", 0.0, 10.0, read_only=True
+    ),
+    "ripple.cogging_periods": Spec(
+        f"Eq. C.1.1 f₂ cycles per motor revolution. {_RESTART}", 0, 4096, read_only=True
+    ),
+    "torque_noise_std": Spec(
+        f"White-noise joint torque disturbance (N·m, std per cycle). {_RESTART}",
+        0.0,
+        100.0,
+        read_only=True,
+    ),
+    "sensor_bias": Spec(
+        f"JR3 raw wrench bias [fx fy fz tx ty tz] (N, N·m). {_RESTART}", -1e3, 1e3, read_only=True
+    ),
+    "sensor_noise_std": Spec(
+        f"JR3 white noise std [fx fy fz tx ty tz] (N, N·m). {_RESTART}", 0.0, 1e3, read_only=True
+    ),
+    "disturbances.torque_ripple": Spec("Motor torque ripple (Eq. C.1.1) on."),
+    "disturbances.joint_friction": Spec("Joint viscous and Coulomb friction on."),
+    "disturbances.torque_noise": Spec("White-noise joint torque disturbance on."),
+    "disturbances.sensor_noise": Spec("JR3 wrench noise on."),
+    "diagnostics_period": Spec(
+        "Period (s) of the rejection and timing counts on /diagnostics.", 0.01, 3600.0
+    ),
+}
 
 
 PUBLISHED = QoSProfile(
@@ -117,17 +203,14 @@ def disturbances_from(p: dict[str, Any]) -> Disturbances:
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        p = declare_defaults(self, "wam_sim", NODE_NAME)
-        if p["timing_mode"] not in TIMING_MODES:
-            raise InputError(f"parameter timing_mode must be one of {TIMING_MODES}")
-        self.lockstep = p["timing_mode"] == "lockstep"
-        self.command_timeout = _positive(p, "command_timeout")
-        self.resend_period = _positive(p, "resend_period")
-        self.sim = Simulator(config_from_parameters(p))
-        self.sim.set_disturbances(disturbances_from(p))
-        self.sim.reset(p["initial_positions"])
-        self.period_ns = round(self.sim.config.period * 1e9)
+        self.sim = self.watchdog_timer = self.diagnostics_timer = None
         self.rejections = RejectionCounter()
+        self.params = LiveParameters(
+            self, "wam_sim", NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        p = self.params.values
+        self.lockstep = p["timing_mode"] == "lockstep"
+        self.period_ns = round(self.sim.config.period * 1e9)
         self.timing = {"command_timeouts": 0, "resends": 0, "overruns": 0, "steps": 0}
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
         self._make_messages()
@@ -141,6 +224,30 @@ class SimNode(Node):
         log_interfaces(self)
 
     # --- set-up --------------------------------------------------------------------------
+    def _apply_parameters(self, p: dict[str, Any]) -> None:
+        """Build the simulator at start-up; later, apply the live parameters (timing, start
+        configuration, disturbances, diagnostics period). The others are read-only."""
+        wam = shared_model(p["payload"])
+        q0 = p["initial_positions"]
+        if len(q0) != wam.nq or not wam.within_limits(q0):
+            raise InputError(
+                f"parameter initial_positions: {q0} is not {wam.nq} joint angles within the "
+                "joint limits"
+            )
+        if self.sim is None:
+            self.sim = Simulator(config_from_parameters(p))
+            self.sim.set_disturbances(disturbances_from(p))
+            self.sim.reset(q0)
+        elif disturbances_from(p) != self.sim.disturbances:
+            self.sim.set_disturbances(disturbances_from(p))
+        self.command_timeout, self.resend_period = p["command_timeout"], p["resend_period"]
+        if self.watchdog_timer is not None:
+            self.watchdog_timer.timer_period_ns = round(
+                min(self.resend_period, self.command_timeout) * 1e9
+            )
+        if self.diagnostics_timer is not None:
+            self.diagnostics_timer.timer_period_ns = round(p["diagnostics_period"] * 1e9)
+
     def _make_messages(self) -> None:
         joints = list(names.JOINT_NAMES)
         self.clock_msg = Clock()
@@ -177,11 +284,13 @@ class SimNode(Node):
         self.create_service(
             SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE, self.on_set_disturbances
         )
-        publish_rejections_periodically(
+        self.diagnostics_timer = publish_rejections_periodically(
             self, self.rejections, diagnostics_period, {"timing": self.timing}
         )
         if self.lockstep:
-            self.create_timer(min(self.resend_period, self.command_timeout), self.on_watchdog)
+            self.watchdog_timer = self.create_timer(
+                min(self.resend_period, self.command_timeout), self.on_watchdog
+            )
         else:
             self.create_timer(self.sim.config.period, self.on_tick)
             self._next_tick = time.monotonic() + self.sim.config.period
@@ -235,7 +344,7 @@ class SimNode(Node):
             truth = self.sim.step(currents)
         except FloatingPointError as err:
             self.get_logger().error(f"{err}; resetting to the start configuration")
-            self.sim.reset(self.get_parameter("initial_positions").value)
+            self.sim.reset(self.params["initial_positions"])
         else:
             self.publish_truth(truth)
         self.timing["steps"] += 1
