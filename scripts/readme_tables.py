@@ -128,6 +128,21 @@ def _interfaces(node: Any, name: str, namespace: str) -> dict[str, list[str]]:
     }
 
 
+def _settled_interfaces(
+    reader: Any, name: str, namespace: str, deadline: float
+) -> dict[str, list[str]]:
+    """The node's interfaces once discovery has shown the same set twice, 0.5 s apart."""
+    previous = None
+    while time.monotonic() < deadline:
+        if (name, namespace) in reader.get_node_names_and_namespaces():
+            current = _interfaces(reader, name, namespace)
+            if current == previous and current["publishes"]:
+                return current
+            previous = current
+        time.sleep(0.5)
+    raise TimeoutError(f"node {namespace}/{name} did not show up in the ROS graph")
+
+
 def graph_table(graph: dict[tuple[str, str], dict[str, list[str]]]) -> str:
     """Markdown table of the node graph (names as resolved in the root namespace)."""
     rows = [
@@ -154,22 +169,19 @@ def read_graph(timeout: float = 60.0) -> dict[tuple[str, str], dict[str, list[st
             NodeProcess(INSTALL, pkg, exe, ["--ros-args", "-r", f"__ns:={namespace}"], Path(logs))
             for pkg, exe, _ in nodes
         ]
-        rclpy.init()
-        reader = rclpy.create_node(f"readme_tables_{os.getpid()}")
+        context = rclpy.Context()  # own context: callers may have rclpy initialised already
+        rclpy.init(context=context)
+        reader = rclpy.create_node(f"readme_tables_{os.getpid()}", context=context)
         try:
-            names = {pkg_exe: importlib.import_module(mod).NODE_NAME for *pkg_exe, mod in nodes}
             graph = {}
             deadline = time.monotonic() + timeout
-            for (pkg, exe), node_name in ((tuple(k), v) for k, v in names.items()):
-                process = next(p for p in processes if p.name == f"{pkg}/{exe}")
-                while "publishes:" not in process.output() and time.monotonic() < deadline:
-                    time.sleep(0.1)
-                time.sleep(1.0)  # discovery of the node's endpoints
-                graph[(pkg, exe)] = _interfaces(reader, node_name, namespace)
+            for pkg, exe, module in nodes:
+                node_name = importlib.import_module(module).NODE_NAME
+                graph[(pkg, exe)] = _settled_interfaces(reader, node_name, namespace, deadline)
             return graph
         finally:
             reader.destroy_node()
-            rclpy.shutdown()
+            rclpy.shutdown(context=context)
             for process in processes:
                 process.stop()
 

@@ -22,3 +22,27 @@ def test_service_snippet_runs(start_node, namespace):
     )
     assert result.returncode == 0, result.stderr
     assert result.stdout.startswith("True ok geometry_msgs.msg.Quaternion(")
+
+
+def _readme_tables():
+    import importlib.util
+
+    path = README.parent / "scripts" / "readme_tables.py"
+    spec = importlib.util.spec_from_file_location("readme_tables", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_parameter_tables_are_current():
+    tables = _readme_tables()
+    assert tables.section(README.read_text(), "parameters") == tables.parameter_tables(), (
+        "README parameter tables are out of date: run python scripts/readme_tables.py --write"
+    )
+
+
+def test_node_graph_is_current():
+    tables = _readme_tables()
+    assert tables.section(README.read_text(), "node-graph") == tables.graph_table(
+        tables.read_graph()
+    ), "README node graph is out of date: run python scripts/readme_tables.py --write"
