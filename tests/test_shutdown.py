@@ -18,12 +18,21 @@ READY_TIMEOUT = 30.0  # s until a node has logged its interfaces
 SCRIPT_RUN_TIME = 2.0  # s an example or tool runs before it is interrupted
 
 
-def installed_executables() -> list[tuple[str, str]]:
-    return sorted(
+# Further ways to start an executable that have their own shutdown path.
+VARIANTS = {("wam_sim", "sim_node"): [("-p", "timing_mode:=real_time")]}
+
+
+def installed_executables() -> list[tuple[str, str, tuple[str, ...]]]:
+    found = sorted(
         (path.parent.name, path.name)
         for path in INSTALL.glob("*/lib/*/*")
         if path.is_file() and path.parent.parent.parent.name == path.parent.name
     )
+    return [
+        (package, executable, ros_args)
+        for package, executable in found
+        for ros_args in [(), *VARIANTS.get((package, executable), [])]
+    ]
 
 
 def wait_until_up(process, is_node: bool) -> None:
@@ -38,10 +47,14 @@ def wait_until_up(process, is_node: bool) -> None:
     pytest.fail(f"node did not come up:\n{process.output()}")
 
 
-@pytest.mark.parametrize(("package", "executable"), installed_executables())
-def test_sigint_stops_cleanly(start_node, tmp_path: Path, package: str, executable: str):
+@pytest.mark.parametrize(("package", "executable", "ros_args"), installed_executables())
+def test_sigint_stops_cleanly(
+    start_node, tmp_path: Path, package: str, executable: str, ros_args: tuple[str, ...]
+):
     is_node = executable.endswith("_node")
     args = () if is_node else ("--output-dir", str(tmp_path / "out"))
+    if ros_args:
+        args = (*args, "--ros-args", *ros_args)
     process = start_node(package, executable, *args)
     wait_until_up(process, is_node)
     status = process.stop(timeout=15.0)
