@@ -1,6 +1,6 @@
 """The README's node graph and parameter tables, generated from the code so they cannot drift.
 
-* Parameter tables: each node module's ``PARAMETERS`` specs with the defaults of its
+* Parameter tables: each node (or tool) module's ``PARAMETERS`` specs with the defaults of its
   package's ``config/<package>.yaml`` (the one source of both).
 * Node graph: every installed ``*_node`` executable is started in a scratch namespace and its
   publishers, subscriptions, services and actions are read back from the ROS graph.
@@ -40,14 +40,28 @@ _HIDDEN_SERVICE_SUFFIXES = (
 )
 
 
-def node_entry_points() -> list[tuple[str, str, str]]:
-    """(package, executable, module) of every installed ``*_node`` of the suite, sorted."""
+def suite_entry_points() -> list[tuple[str, str, str]]:
+    """(package, executable, module) of every installed executable of the suite, sorted."""
     found = []
     for ep in entry_points(group="console_scripts"):
         module = ep.value.split(":")[0]
-        if ep.name.endswith("_node") and module.startswith("wam_"):
+        if module.startswith("wam_"):
             found.append((module.split(".")[0], ep.name, module))
     return sorted(found)
+
+
+def node_entry_points() -> list[tuple[str, str, str]]:
+    """The ``*_node`` executables: the nodes of the graph."""
+    return [entry for entry in suite_entry_points() if entry[1].endswith("_node")]
+
+
+def parameter_entry_points() -> list[tuple[str, str, str]]:
+    """Executables whose module declares ``PARAMETERS`` (nodes and node-like tools)."""
+    return [
+        entry
+        for entry in suite_entry_points()
+        if hasattr(importlib.import_module(entry[2]), "PARAMETERS")
+    ]
 
 
 # --- parameters ---------------------------------------------------------------------------
@@ -74,7 +88,7 @@ def parameter_tables() -> str:
     from wam_description.parameters import node_defaults
 
     parts = []
-    for package, executable, module_name in node_entry_points():
+    for package, executable, module_name in parameter_entry_points():
         module = importlib.import_module(module_name)
         defaults = node_defaults(package, module.NODE_NAME)
         rows = [

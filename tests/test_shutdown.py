@@ -1,7 +1,9 @@
 """Every installed executable stops on SIGINT with exit status 0: no traceback, no FATAL.
 
 Nodes are interrupted once they are up (their interface log line appeared); examples and
-tools are interrupted while they run (or have already finished, with status 0). The list is
+tools once their main runs (``run_script`` has installed its SIGTERM handler: before that,
+during the imports, Python's own start-up is still going on), while they work or after they
+finished (status 0 either way). The list is
 read from the install tree, so a new executable is covered without touching this test.
 """
 
@@ -15,11 +17,25 @@ import pytest
 INSTALL = Path(__file__).resolve().parents[1] / "install"
 
 READY_TIMEOUT = 30.0  # s until a node has logged its interfaces
-SCRIPT_RUN_TIME = 2.0  # s an example or tool runs before it is interrupted
+SCRIPT_RUN_TIME = 1.0  # s an example or tool runs its main before it is interrupted
+SIGTERM_CAUGHT = 1 << 14  # bit of signal 15 in /proc/PID/status SigCgt
 
 
-# Further ways to start an executable that have their own shutdown path.
-VARIANTS = {("wam_sim", "sim_node"): [("-p", "timing_mode:=real_time")]}
+def catches_sigterm(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & SIGTERM_CAUGHT)
+
+
+# ROS arguments of each start: one start without any unless listed; each further entry is a
+# way to start the executable with a shutdown path of its own. ``{tmp}``: a scratch directory.
+ROS_ARGUMENTS = {
+    ("wam_sim", "sim_node"): [(), ("-p", "timing_mode:=real_time")],
+    ("wam_bringup", "bag_recorder"): [("-p", "output:={tmp}/bag", "-p", "topics:=[/clock]")],
+}
 
 
 def installed_executables() -> list[tuple[str, str, tuple[str, ...]]]:
@@ -31,20 +47,21 @@ def installed_executables() -> list[tuple[str, str, tuple[str, ...]]]:
     return [
         (package, executable, ros_args)
         for package, executable in found
-        for ros_args in [(), *VARIANTS.get((package, executable), [])]
+        for ros_args in ROS_ARGUMENTS.get((package, executable), [()])
     ]
 
 
 def wait_until_up(process, is_node: bool) -> None:
-    if not is_node:
-        time.sleep(SCRIPT_RUN_TIME)
-        return
     deadline = time.monotonic() + READY_TIMEOUT
     while time.monotonic() < deadline and process.alive():
-        if "publishes:" in process.output() or "serves:" in process.output():
+        if is_node and ("publishes:" in process.output() or "serves:" in process.output()):
             return
-        time.sleep(0.1)
-    pytest.fail(f"node did not come up:\n{process.output()}")
+        if not is_node and catches_sigterm(process.pid):
+            time.sleep(SCRIPT_RUN_TIME)
+            return
+        time.sleep(0.05)
+    if is_node or process.alive():
+        pytest.fail(f"did not come up:\n{process.output()}")
 
 
 @pytest.mark.parametrize(("package", "executable", "ros_args"), installed_executables())
@@ -54,7 +71,7 @@ def test_sigint_stops_cleanly(
     is_node = executable.endswith("_node")
     args = () if is_node else ("--output-dir", str(tmp_path / "out"))
     if ros_args:
-        args = (*args, "--ros-args", *ros_args)
+        args = (*args, "--ros-args", *(a.format(tmp=tmp_path) for a in ros_args))
     process = start_node(package, executable, *args)
     wait_until_up(process, is_node)
     status = process.stop(timeout=15.0)

@@ -90,15 +90,21 @@ def run_script(main: Callable[[list[str]], None]) -> None:
     """``main()`` body of an example or tool: ``main(argv)`` with the ROS arguments removed.
 
     rclpy is initialised with the ROS arguments of ``sys.argv`` (so ``--ros-args -r
-    __ns:=/ns`` puts the script's nodes in that namespace, like ``ros2 run``); Ctrl-C ends
-    the script with status 0 and the word "interrupted" instead of a traceback.
+    __ns:=/ns`` puts the script's nodes in that namespace, like ``ros2 run``). SIGINT and
+    SIGTERM raise KeyboardInterrupt in the script (rclpy installs no handler of its own), which
+    ends it with status 0 and the word "interrupted" instead of a traceback; once ``main``
+    has returned, further signals are ignored while rclpy shuts down.
     """
-    rclpy.init(args=sys.argv)
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
     try:
         main(remove_ros_args(sys.argv)[1:])
     except (KeyboardInterrupt, ExternalShutdownException):
         print("interrupted", file=sys.stderr)
     finally:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
         rclpy.try_shutdown()
 
 
