@@ -1,0 +1,59 @@
+"""The model terms a control cycle needs: H, C, J, J̇ and contact points, from the one WAM model.
+
+Everything comes from ``wam_description.model.WamModel`` (its ``pinocchio.Model``, drive-train
+armature and gravity included); one ``pinocchio.Data`` per :class:`ModelTerms` is reused every
+cycle (Pinocchio's model/data separation). Jacobians are ``WORLD`` (spatial) Jacobians, the
+convention of ``wam_hybrid_control.contact``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from wam_description import names
+from wam_description.model import WamModel
+
+WORLD = pin.ReferenceFrame.WORLD
+
+
+class ModelTerms:
+    """``H(q)``, ``C(q, q̇)`` (Coriolis and gravity, Eq. 4.2.18), ``J``, ``J̇`` and frame points.
+
+    :meth:`update` evaluates them at ``(q, q̇)`` in one ``computeAllTerms`` pass (plus the
+    Jacobian time variation when asked); the arrays are overwritten in place every call.
+    """
+
+    def __init__(
+        self, wam: WamModel, frame: str = names.TIP_FRAME, points: tuple[str, ...] = ()
+    ) -> None:
+        self.wam = wam
+        self.model = wam.model
+        self.data = wam.create_data()
+        self.frame_id = wam.frame_id(frame)
+        self.point_ids = [wam.frame_id(f) for f in points]
+        nq = wam.nq
+        self.H = np.zeros((nq, nq))
+        self.C = np.zeros(nq)
+        self.J = np.zeros((6, nq))
+        self.J_dot = np.zeros((6, nq))
+        self.points = np.zeros((len(points), 3))
+        self._upper = np.triu_indices(nq, 1)
+
+    def update(self, q: np.ndarray, v: np.ndarray, time_variation: bool = False) -> None:
+        model, data = self.model, self.data
+        pin.computeAllTerms(model, data, q, v)
+        H = self.H
+        H[:] = data.M
+        H.T[self._upper] = H[self._upper]  # CRBA fills the upper triangle
+        self.C[:] = data.nle
+        self.J[:] = pin.getFrameJacobian(model, data, self.frame_id, WORLD)
+        for i, fid in enumerate(self.point_ids):
+            self.points[i] = pin.updateFramePlacement(model, data, fid).translation
+        if time_variation:
+            pin.computeJointJacobiansTimeVariation(model, data, q, v)
+            self.J_dot[:] = pin.getFrameJacobianTimeVariation(model, data, self.frame_id, WORLD)
+
+    def placement(self) -> pin.SE3:
+        """Pose of the Jacobian's frame at the last :meth:`update`."""
+        return pin.updateFramePlacement(self.model, self.data, self.frame_id)
