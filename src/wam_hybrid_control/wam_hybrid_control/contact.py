@@ -34,6 +34,8 @@ import numpy as np
 
 #: relative singular-value threshold of the rank detections (Eq. 4.2.8)
 RANK_TOLERANCE = 1e-9
+#: smallest normalised coupling of ``Nᵀ T′`` for which the reachable complement is used
+COUPLING_TOLERANCE = 1e-6
 
 
 def force_at_point(force: np.ndarray, point: np.ndarray) -> np.ndarray:
@@ -98,6 +100,23 @@ def reachable_complement(T0: np.ndarray, J: np.ndarray, J_pinv: np.ndarray) -> n
     ``T′₀`` itself (Eq. 4.3.18).
     """
     return J @ (J_pinv @ T0)
+
+
+def coupling(N: np.ndarray, T_prime: np.ndarray) -> float:
+    """Smallest singular value of ``Nᵀ T′`` with unit columns: 0 when ``T′`` meets ``T``."""
+    normalised = (N / np.linalg.norm(N, axis=0)).T @ (T_prime / np.linalg.norm(T_prime, axis=0))
+    return float(np.linalg.svd(normalised, compute_uv=False)[-1])
+
+
+def task_complement(N: np.ndarray, J: np.ndarray, J_pinv: np.ndarray, T0: np.ndarray) -> np.ndarray:
+    """The ``T′`` the control laws use: :func:`reachable_complement` of ``T′₀`` while it is a
+    complement (:func:`coupling` above :data:`COUPLING_TOLERANCE`), else
+    :func:`kinematic_complement`. (For the dumbbell on two walls the reachable translations
+    always meet ``T``, so the kinematic complement is used there.)"""
+    T_prime = reachable_complement(T0, J, J_pinv)
+    if coupling(N, T_prime) > COUPLING_TOLERANCE:
+        return T_prime
+    return kinematic_complement(N, J)
 
 
 def kinematic_complement(N: np.ndarray, J: np.ndarray) -> np.ndarray:

@@ -7,7 +7,11 @@ with ``f̂`` the robot-on-environment wrench of the thesis. In this package's si
 (``wam_hybrid_control.contact``: ``ŵ = −f̂`` is the wrench the surface exerts on the probe)
 the force part reads ``−Jᵀ ŵ_d + Ψ_fj K_i ∫ Jᵀ (ŵ − ŵ_d) dt``.
 
-``K_p, K_v, K_i`` are per-joint (diagonal) gains. The force integral has anti-windup (each
+``K_p, K_v, K_i`` are per-joint (diagonal) gains. Sampling: the wrench measured at ``t_k``
+is the response to the torque held over the previous period, so the force error integrated at
+cycle ``k`` compares it with the desired wrench of cycle ``k − 1`` (comparing it with cycle
+``k``'s would integrate the reference's change over one period, a steady force offset of
+``K_i T Δŵ_d``). The force integral has anti-windup (each
 joint's ``K_i ∫`` is clamped to ``integral_limit``, and integration stops while the output
 saturates), and the torque is saturated at ``torque_limit``. With ``projector="fisher"`` the
 kinematic projectors are Fisher and Mujtaba's (Eq. 4.3.17), the baseline of §4.3.2.
@@ -104,8 +108,9 @@ class Reference:
 class JointSpaceHybridLaw:
     """Eq. 4.3.6 on the one WAM model; :meth:`torque` once per control cycle.
 
-    After each call :attr:`saturated` tells whether the torque limit was hit, and
-    :attr:`motion_projector` / :attr:`force_projector` hold the ``Ψ_mj`` / ``Ψ_fj`` used.
+    After each call :attr:`saturated` tells whether the torque limit was hit,
+    :attr:`acceleration` holds the commanded ``q̈_d + Ψ_mj (K_v ė + K_p e)`` (Eq. 4.3.24) and
+    :attr:`motion_projector` / :attr:`force_projector` the ``Ψ_mj`` / ``Ψ_fj`` used.
     """
 
     def __init__(
@@ -140,12 +145,14 @@ class JointSpaceHybridLaw:
             self._N = point_contact_basis(np.zeros((len(frames), 3)), contacts.normals)
         self.motion_projector = self.identity
         self.force_projector = self.identity
-        self.integral.reset()
-        self.saturated = False
+        self.acceleration = np.zeros(self.wam.nq)
+        self.reset()
 
     def reset(self) -> None:
+        """Restart the force integral (before a new reference)."""
         self.integral.reset()
         self.saturated = False
+        self._previous_wrench = None
 
     def projectors(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Ψ_mj, Ψ_fj)`` at the contact points of the last :meth:`ModelTerms.update`."""
@@ -163,12 +170,16 @@ class JointSpaceHybridLaw:
         H, C, J = terms.H, terms.C, terms.J
         feedback = gains.kv * (ref.v - v) + gains.kp * (ref.q - q)
         if self.contacts is None:
-            tau = H @ (ref.a + feedback) + C
+            self.acceleration = ref.a + feedback
+            tau = H @ self.acceleration + C
         else:
             Psi_m, Psi_f = self.projectors(J)
             self.motion_projector, self.force_projector = Psi_m, Psi_f
-            integral = self.integral.step(J.T @ (wrench - ref.wrench), dt, self.saturated)
-            tau = H @ (ref.a + Psi_m @ feedback) + C - J.T @ ref.wrench + Psi_f @ integral
+            previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
+            self._previous_wrench = ref.wrench
+            integral = self.integral.step(J.T @ (wrench - previous), dt, self.saturated)
+            self.acceleration = ref.a + Psi_m @ feedback
+            tau = H @ self.acceleration + C - J.T @ ref.wrench + Psi_f @ integral
         limit = self.torque_limit
         self.saturated = bool(np.any(np.abs(tau) > limit))
         return np.clip(tau, -limit, limit) if self.saturated else tau

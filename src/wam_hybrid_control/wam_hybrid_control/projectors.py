@@ -14,11 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from wam_hybrid_control.contact import (
+    COUPLING_TOLERANCE,
     RANK_TOLERANCE,
     ContactBases,
     contact_bases,
-    kinematic_complement,
-    reachable_complement,
+    coupling,
+    task_complement,
 )
 
 
@@ -151,22 +152,20 @@ def hybrid_projectors(
     ``Q₂ = span X``) and ``Ψ_fj = Jᵀ Ψ_fo (Jᵀ)† = Ψ′_mjᵀ`` (onto ``𝒩_j`` along ``Ker Xᵀ``).
     Fisher's ``(Ψ_mo J)† (Ψ_mo J)`` is the orthogonal projector along ``span X``,
     ``I − X (XᵀX)⁻¹ Xᵀ``, with the orthogonal projector onto ``𝒩_j`` on the force side.
-    Near a singularity of ``J``, or when ``Nᵀ T′`` is singular, the general route
-    (pseudo-inverse, :func:`~wam_hybrid_control.contact.kinematic_complement`) is taken.
+    Near a singularity of ``J``, or when ``T′`` is no complement, the general route
+    (pseudo-inverse and :func:`~wam_hybrid_control.contact.task_complement`) is taken.
     """
     q = J.shape[1]
     gram = J.T @ J
     eigenvalues = np.linalg.eigvalsh(gram)
-    Y = N.T @ J
     if eigenvalues[0] > GRAM_CONDITION * eigenvalues[-1]:
         X = np.linalg.solve(gram, J.T @ T0)  # J† T′₀
-        YX = Y @ X
-        singular = np.linalg.svd(YX, compute_uv=False) if YX.shape[0] > 1 else np.abs(YX[0])
-        if singular[-1] > RANK_TOLERANCE * max(float(np.abs(Y).max() * np.abs(X).max()), 1e-300):
+        if coupling(N, J @ X) > COUPLING_TOLERANCE:  # T′ = J X is a complement
+            Y = N.T @ J
             if fisher:
                 motion = np.eye(q) - X @ np.linalg.solve(X.T @ X, X.T)
                 return motion, Y.T @ np.linalg.solve(Y @ Y.T, Y)
-            complement = X @ np.linalg.solve(YX, Y)
+            complement = X @ np.linalg.solve(Y @ X, Y)
             return np.eye(q) - complement, complement.T
     return _general_projectors(J, N, T0, fisher)
 
@@ -175,11 +174,7 @@ def _general_projectors(
     J: np.ndarray, N: np.ndarray, T0: np.ndarray, fisher: bool
 ) -> tuple[np.ndarray, np.ndarray]:
     J_pinv = pseudo_inverse(J)
-    T_prime = reachable_complement(T0, J, J_pinv)
-    try:
-        bases = contact_bases(N, T_prime)
-    except ValueError:
-        bases = contact_bases(N, kinematic_complement(N, J))
+    bases = contact_bases(N, task_complement(N, J, J_pinv, T0))
     Psi_mo, Psi_fo = operational_motion_projector(bases), operational_force_projector(bases)
     if fisher:
         return fisher_motion_projector(J, Psi_mo), fisher_force_projector(J, Psi_fo)
