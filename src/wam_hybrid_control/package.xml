@@ -14,8 +14,11 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
+  <!-- lockstep.py drives wam_sim's Simulator in-process (tests, benchmark, comparisons) -->
+  <exec_depend>wam_sim</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

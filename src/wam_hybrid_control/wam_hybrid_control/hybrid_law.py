@@ -29,7 +29,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from wam_description.model import WamModel
-from wam_hybrid_control.contact import cross_rows, point_contact_basis, translation_complement
+from wam_hybrid_control.contact import (
+    cross_rows,
+    point_contact_basis,
+    translation_complement,
+    wrench_about_origin,
+)
 from wam_hybrid_control.projectors import hybrid_projectors
 from wam_hybrid_control.terms import ModelTerms
 
@@ -96,8 +101,12 @@ class ForceIntegral:
 
 @dataclass
 class Reference:
-    """One sample of the hybrid reference: ``q_d, q̇_d, q̈_d`` and the desired wrench ``ŵ_d``
-    the surface exerts on the probe (base origin, base axes; zero in free motion)."""
+    """One sample of the hybrid reference: ``q_d, q̇_d, q̈_d`` and the desired wrench
+    ``[f; τ]`` the surface exerts on the probe, its moment about the tip frame's origin
+    (``wam_tip``), base axes (zero in free motion) - as the ExecuteHybridTrajectory action and
+    the contact-wrench topic give it. The laws move it to the base origin with the actual tip
+    position, ``ŵ = [f; τ + p(q) × f]``, so a pure normal force at the tip is ``λ N(q)``
+    (Eq. 4.2.6) and complies with the contact model (Eq. 4.3.23) at the actual configuration."""
 
     q: np.ndarray
     v: np.ndarray
@@ -105,11 +114,17 @@ class Reference:
     wrench: np.ndarray
 
 
+def at_origin(wrench: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """A wrench ``[f; τ]`` with its moment about ``point`` moved to the base origin."""
+    return wrench_about_origin(wrench[:3], wrench[3:], point)
+
+
 class JointSpaceHybridLaw:
     """Eq. 4.3.6 on the one WAM model; :meth:`torque` once per control cycle.
 
     After each call :attr:`saturated` tells whether the torque limit was hit,
-    :attr:`acceleration` holds the commanded ``q̈_d + Ψ_mj (K_v ė + K_p e)`` (Eq. 4.3.24) and
+    :attr:`acceleration` holds the commanded ``q̈_d + Ψ_mj (K_v ė + K_p e)`` (Eq. 4.3.24),
+    :attr:`force_feedback` the integral term ``Ψ_fj K_i ∫ Jᵀ (f̂_cd − f̂_c) dt`` and
     :attr:`motion_projector` / :attr:`force_projector` the ``Ψ_mj`` / ``Ψ_fj`` used.
     """
 
@@ -146,6 +161,7 @@ class JointSpaceHybridLaw:
         self.motion_projector = self.identity
         self.force_projector = self.identity
         self.acceleration = np.zeros(self.wam.nq)
+        self.force_feedback = np.zeros(self.wam.nq)
         self.reset()
 
     def reset(self) -> None:
@@ -163,8 +179,9 @@ class JointSpaceHybridLaw:
     def torque(
         self, q: np.ndarray, v: np.ndarray, ref: Reference, wrench: np.ndarray, dt: float
     ) -> np.ndarray:
-        """Joint torque of Eq. 4.3.6 at state ``(q, q̇)`` with measured contact wrench
-        ``wrench`` (surface on probe, base origin, base axes) and time step ``dt`` (s)."""
+        """Joint torque of Eq. 4.3.6 at state ``(q, q̇)`` with the measured contact wrench
+        ``wrench`` (surface on probe, moment about the tip, base axes, as :class:`Reference`)
+        and time step ``dt`` (s)."""
         terms, gains = self.terms, self.gains
         terms.update(q, v)
         H, C, J = terms.H, terms.C, terms.J
@@ -177,9 +194,11 @@ class JointSpaceHybridLaw:
             self.motion_projector, self.force_projector = Psi_m, Psi_f
             previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
             self._previous_wrench = ref.wrench
-            integral = self.integral.step(J.T @ (wrench - previous), dt, self.saturated)
+            error = at_origin(wrench - previous, terms.position)
+            self.force_feedback = Psi_f @ self.integral.step(J.T @ error, dt, self.saturated)
             self.acceleration = ref.a + Psi_m @ feedback
-            tau = H @ self.acceleration + C - J.T @ ref.wrench + Psi_f @ integral
+            desired = J.T @ at_origin(ref.wrench, terms.position)
+            tau = H @ self.acceleration + C - desired + self.force_feedback
         limit = self.torque_limit
         self.saturated = bool(np.any(np.abs(tau) > limit))
         return np.clip(tau, -limit, limit) if self.saturated else tau

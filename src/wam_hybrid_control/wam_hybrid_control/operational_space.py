@@ -28,7 +28,13 @@ from wam_hybrid_control.contact import (
     task_complement,
     translation_complement,
 )
-from wam_hybrid_control.hybrid_law import ForceIntegral, Gains, PointContacts, Reference
+from wam_hybrid_control.hybrid_law import (
+    ForceIntegral,
+    Gains,
+    PointContacts,
+    Reference,
+    at_origin,
+)
 from wam_hybrid_control.projectors import (
     operational_force_projector,
     operational_motion_projector,
@@ -101,8 +107,9 @@ class OperationalSpaceHybridLaw:
             a_star = a_d + Psi_mo @ feedback
             previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
             self._previous_wrench = ref.wrench
-            integral = self.integral.step(wrench - previous, dt, self.saturated)
-            force = -ref.wrench + Psi_fo @ integral
+            error = at_origin(wrench - previous, terms.position)
+            integral = self.integral.step(error, dt, self.saturated)
+            force = -at_origin(ref.wrench, terms.position) + Psi_fo @ integral
         self.acceleration = J_pinv @ (a_star - terms.J_dot @ v)
         tau = terms.H @ self.acceleration + terms.C + J.T @ force
         limit = self.torque_limit

@@ -4,7 +4,8 @@ A joint reference on the contact manifold ``φᵢ(q) = nᵢᵀ pᵢ(q) − dᵢ 
 contact): the caller moves some joints freely, the others (as many as contacts) are solved by
 Newton's method on ``φ(q) = 0``, and velocities and accelerations by differentiating the
 constraint, ``N_jᵀ q̇ = 0`` and ``N_jᵀ q̈ + Ṅ_jᵀ q̇ = 0`` (Eqs. 4.2.7, 4.2.18). The desired wrench
-is ``Σ λᵢ [nᵢ; pᵢ × nᵢ]`` (Eq. 4.2.6, surface on probe), so ``Jᵀ ŵ_d ∈ 𝒩_j`` (Eq. 4.3.23).
+is ``Σ λᵢ [nᵢ; (pᵢ − p_tip) × nᵢ]`` (Eq. 4.2.6, surface on probe, moment about the tip as
+``Reference`` takes it), so ``Jᵀ ŵ_d ∈ 𝒩_j`` (Eq. 4.3.23).
 Used to exercise the controller without the planner (tests, benchmark).
 """
 
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from wam_description import names
 from wam_description.model import WamModel
 from wam_hybrid_control.contact import point_contact_basis
 from wam_hybrid_control.hybrid_law import PointContacts, Reference
@@ -21,7 +23,8 @@ NEWTON_ITERATIONS = 30
 
 
 class ConstrainedReference:
-    """Joint references keeping ``contacts`` on planes through ``surface_points``."""
+    """Joint references keeping ``contacts`` on planes through ``surface_points``: the contact
+    frames' origins (sphere centres) stay ``radii`` above the planes (default 0, a point tip)."""
 
     def __init__(
         self,
@@ -29,12 +32,15 @@ class ConstrainedReference:
         contacts: PointContacts,
         surface_points: np.ndarray,
         solved_joints: tuple[int, ...],
+        radii: tuple[float, ...] = (),
     ) -> None:
         if len(solved_joints) != len(contacts.frames):
             raise ValueError("solve one joint per contact")
         self.wam = wam
         self.contacts = contacts
-        self.offsets = np.einsum("ij,ij->i", contacts.normals, np.atleast_2d(surface_points))
+        radii = np.zeros(len(contacts.frames)) if len(radii) == 0 else np.asarray(radii)
+        normals, points = contacts.normals, np.atleast_2d(surface_points)
+        self.offsets = np.einsum("ij,ij->i", normals, points) + radii
         self.solved = list(solved_joints)
         self.free = [j for j in range(wam.nq) if j not in solved_joints]
         self.data = wam.create_data()
@@ -78,5 +84,6 @@ class ConstrainedReference:
         v[s] = -np.linalg.solve(rows[:, s], rows[:, f] @ v[f])
         points, _, rows, drift = self._gap_rows_drift(q, v)
         a[s] = -np.linalg.solve(rows[:, s], rows[:, f] @ a[f] + drift)
-        wrench = point_contact_basis(points, self.contacts.normals) @ np.asarray(forces, float)
-        return Reference(q, v, a, wrench)
+        tip = self.wam.frame_position(q, names.TIP_FRAME, self.data)
+        relative = point_contact_basis(points - tip, self.contacts.normals)
+        return Reference(q, v, a, relative @ np.asarray(forces, dtype=float))

@@ -18,7 +18,8 @@ WORLD = pin.ReferenceFrame.WORLD
 
 
 class ModelTerms:
-    """``H(q)``, ``C(q, q̇)`` (Coriolis and gravity, Eq. 4.2.18), ``J``, ``J̇`` and frame points.
+    """``H(q)``, ``C(q, q̇)`` (Coriolis and gravity, Eq. 4.2.18), ``J``, ``J̇`` and frame points
+    (:attr:`position` of the Jacobian's frame, :attr:`points` of the contact frames).
 
     :meth:`update` evaluates them at ``(q, q̇)`` in one ``computeAllTerms`` pass (plus the
     Jacobian time variation when asked); the arrays are overwritten in place every call.
@@ -37,6 +38,7 @@ class ModelTerms:
         self.C = np.zeros(nq)
         self.J = np.zeros((6, nq))
         self.J_dot = np.zeros((6, nq))
+        self.position = np.zeros(3)  # origin of the Jacobian's frame (the tip), base frame
         self.points = np.zeros((len(points), 3))
         self._upper = np.triu_indices(nq, 1)
 
@@ -48,6 +50,7 @@ class ModelTerms:
         H.T[self._upper] = H[self._upper]  # CRBA fills the upper triangle
         self.C[:] = data.nle
         self.J[:] = pin.getFrameJacobian(model, data, self.frame_id, WORLD)
+        self.position[:] = pin.updateFramePlacement(model, data, self.frame_id).translation
         for i, fid in enumerate(self.point_ids):
             self.points[i] = pin.updateFramePlacement(model, data, fid).translation
         if time_variation:
@@ -56,4 +59,4 @@ class ModelTerms:
 
     def placement(self) -> pin.SE3:
         """Pose of the Jacobian's frame at the last :meth:`update`."""
-        return pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        return self.data.oMf[self.frame_id]
