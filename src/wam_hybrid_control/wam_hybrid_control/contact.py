@@ -28,9 +28,11 @@ that ``N′ᵀ T = I``, ``Nᵀ T′ = I``, ``N′ᵀ T′ = 0``: ``[N′ | N] = 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 #: relative singular-value threshold of the rank detections (Eq. 4.2.8)
 RANK_TOLERANCE = 1e-9
@@ -63,6 +65,13 @@ def point_contact_basis(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     points = np.atleast_2d(points)
     normals = np.atleast_2d(normals)
     return np.vstack([normals.T, cross_rows(points, normals).T])
+
+
+def fill_moments(N: np.ndarray, points: np.ndarray) -> None:
+    """Overwrite the moment rows of ``N`` (normals in its first three rows) with ``pᵢ × nᵢ``
+    for new contact ``points``: the per-cycle update of Eq. 4.2.6."""
+    for i, point in enumerate(points):
+        N[3:, i] = pin.skew(point) @ N[:3, i]
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -104,6 +113,9 @@ def reachable_complement(T0: np.ndarray, J: np.ndarray, J_pinv: np.ndarray) -> n
 
 def coupling(N: np.ndarray, T_prime: np.ndarray) -> float:
     """Smallest singular value of ``Nᵀ T′`` with unit columns: 0 when ``T′`` meets ``T``."""
+    if N.shape[1] == 1:
+        n, t = N[:, 0], T_prime[:, 0]
+        return abs(float(n @ t)) / math.sqrt(float(n @ n) * float(t @ t))
     normalised = (N / np.linalg.norm(N, axis=0)).T @ (T_prime / np.linalg.norm(T_prime, axis=0))
     return float(np.linalg.svd(normalised, compute_uv=False)[-1])
 

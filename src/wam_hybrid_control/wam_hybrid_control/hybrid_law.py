@@ -30,7 +30,7 @@ import numpy as np
 
 from wam_description.model import WamModel
 from wam_hybrid_control.contact import (
-    cross_rows,
+    fill_moments,
     point_contact_basis,
     translation_complement,
     wrench_about_origin,
@@ -172,9 +172,8 @@ class JointSpaceHybridLaw:
 
     def projectors(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Ψ_mj, Ψ_fj)`` at the contact points of the last :meth:`ModelTerms.update`."""
-        N = self._N
-        N[3:] = cross_rows(self.terms.points, self.contacts.normals).T
-        return hybrid_projectors(J, N, self._translations, self.projector == "fisher")
+        fill_moments(self._N, self.terms.points)
+        return hybrid_projectors(J, self._N, self._translations, self.projector == "fisher")
 
     def torque(
         self, q: np.ndarray, v: np.ndarray, ref: Reference, wrench: np.ndarray, dt: float
@@ -194,11 +193,11 @@ class JointSpaceHybridLaw:
             self.motion_projector, self.force_projector = Psi_m, Psi_f
             previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
             self._previous_wrench = ref.wrench
-            error = at_origin(wrench - previous, terms.position)
-            self.force_feedback = Psi_f @ self.integral.step(J.T @ error, dt, self.saturated)
+            J_tip = terms.J_point.T  # Jᵀ of wrenches about the tip (ModelTerms)
+            error = J_tip @ (wrench - previous)
+            self.force_feedback = Psi_f @ self.integral.step(error, dt, self.saturated)
             self.acceleration = ref.a + Psi_m @ feedback
-            desired = J.T @ at_origin(ref.wrench, terms.position)
-            tau = H @ self.acceleration + C - desired + self.force_feedback
+            tau = H @ self.acceleration + C - J_tip @ ref.wrench + self.force_feedback
         limit = self.torque_limit
         self.saturated = bool(np.any(np.abs(tau) > limit))
         return np.clip(tau, -limit, limit) if self.saturated else tau

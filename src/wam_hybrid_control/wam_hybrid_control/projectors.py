@@ -152,21 +152,26 @@ def hybrid_projectors(
     ``Q₂ = span X``) and ``Ψ_fj = Jᵀ Ψ_fo (Jᵀ)† = Ψ′_mjᵀ`` (onto ``𝒩_j`` along ``Ker Xᵀ``).
     Fisher's ``(Ψ_mo J)† (Ψ_mo J)`` is the orthogonal projector along ``span X``,
     ``I − X (XᵀX)⁻¹ Xᵀ``, with the orthogonal projector onto ``𝒩_j`` on the force side.
-    Near a singularity of ``J``, or when ``T′`` is no complement, the general route
-    (pseudo-inverse and :func:`~wam_hybrid_control.contact.task_complement`) is taken.
+    When ``J X`` is no complement the kinematic complement ``T′ = J Jᵀ N`` is used (``X = Yᵀ``,
+    both projectors then the orthogonal one onto ``T_j``, as in
+    :func:`~wam_hybrid_control.contact.task_complement`); near a singularity of ``J`` or of
+    ``Jᵀ N`` the general route (pseudo-inverses) is taken.
     """
     q = J.shape[1]
     gram = J.T @ J
     eigenvalues = np.linalg.eigvalsh(gram)
     if eigenvalues[0] > GRAM_CONDITION * eigenvalues[-1]:
+        Y = N.T @ J
         X = np.linalg.solve(gram, J.T @ T0)  # J† T′₀
-        if coupling(N, J @ X) > COUPLING_TOLERANCE:  # T′ = J X is a complement
-            Y = N.T @ J
-            if fisher:
-                motion = np.eye(q) - X @ np.linalg.solve(X.T @ X, X.T)
-                return motion, Y.T @ np.linalg.solve(Y @ Y.T, Y)
-            complement = X @ np.linalg.solve(Y @ X, Y)
-            return np.eye(q) - complement, complement.T
+        if coupling(N, J @ X) <= COUPLING_TOLERANCE:  # J X meets T: kinematic complement,
+            X = Y.T  # J† J Jᵀ N = Jᵀ N
+            if coupling(N, J @ X) <= COUPLING_TOLERANCE:  # Jᵀ N singular
+                return _general_projectors(J, N, T0, fisher)
+        if fisher:
+            motion = np.eye(q) - X @ np.linalg.solve(X.T @ X, X.T)
+            return motion, Y.T @ np.linalg.solve(Y @ Y.T, Y)
+        complement = X @ np.linalg.solve(Y @ X, Y)
+        return np.eye(q) - complement, complement.T
     return _general_projectors(J, N, T0, fisher)
 
 

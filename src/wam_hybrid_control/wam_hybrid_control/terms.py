@@ -15,11 +15,16 @@ from wam_description import names
 from wam_description.model import WamModel
 
 WORLD = pin.ReferenceFrame.WORLD
+LOCAL_WORLD_ALIGNED = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 class ModelTerms:
     """``H(q)``, ``C(q, q̇)`` (Coriolis and gravity, Eq. 4.2.18), ``J``, ``J̇`` and frame points
     (:attr:`position` of the Jacobian's frame, :attr:`points` of the contact frames).
+
+    :attr:`J_point` is the same frame's Jacobian at its origin (``LOCAL_WORLD_ALIGNED``):
+    ``J_pointᵀ [f; τ_p] = Jᵀ [f; τ_p + p × f]``, the joint torque of a wrench given about the
+    frame origin ``p`` without moving it to the base origin first.
 
     :meth:`update` evaluates them at ``(q, q̇)`` in one ``computeAllTerms`` pass (plus the
     Jacobian time variation when asked); the arrays are overwritten in place every call.
@@ -37,6 +42,7 @@ class ModelTerms:
         self.H = np.zeros((nq, nq))
         self.C = np.zeros(nq)
         self.J = np.zeros((6, nq))
+        self.J_point = np.zeros((6, nq))  # the frame's LOCAL_WORLD_ALIGNED Jacobian
         self.J_dot = np.zeros((6, nq))
         self.position = np.zeros(3)  # origin of the Jacobian's frame (the tip), base frame
         self.points = np.zeros((len(points), 3))
@@ -50,6 +56,7 @@ class ModelTerms:
         H.T[self._upper] = H[self._upper]  # CRBA fills the upper triangle
         self.C[:] = data.nle
         self.J[:] = pin.getFrameJacobian(model, data, self.frame_id, WORLD)
+        self.J_point[:] = pin.getFrameJacobian(model, data, self.frame_id, LOCAL_WORLD_ALIGNED)
         self.position[:] = pin.updateFramePlacement(model, data, self.frame_id).translation
         for i, fid in enumerate(self.point_ids):
             self.points[i] = pin.updateFramePlacement(model, data, fid).translation
