@@ -91,7 +91,7 @@ def recorded_cycles(task, cycles: int):
     record = run(sim, law, reference, cycles)
     references = [reference(t) for t in record.time]
     rng = np.random.default_rng(0)
-    measured = [r.wrench + rng.normal(0.0, 0.05, 6) for r in references]
+    measured = record.wrench + rng.normal(0.0, 0.05, record.wrench.shape)
     return sim.wam, contacts, list(zip(record.q, record.v, references, measured, strict=True))
 
 

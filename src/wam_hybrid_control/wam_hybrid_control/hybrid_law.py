@@ -103,10 +103,12 @@ class ForceIntegral:
 class Reference:
     """One sample of the hybrid reference: ``q_d, q̇_d, q̈_d`` and the desired wrench
     ``[f; τ]`` the surface exerts on the probe, its moment about the tip frame's origin
-    (``wam_tip``), base axes (zero in free motion) - as the ExecuteHybridTrajectory action and
-    the contact-wrench topic give it. The laws move it to the base origin with the actual tip
-    position, ``ŵ = [f; τ + p(q) × f]``, so a pure normal force at the tip is ``λ N(q)``
-    (Eq. 4.2.6) and complies with the contact model (Eq. 4.3.23) at the actual configuration."""
+    (``wam_tip``), base axes (zero in free motion), as the ExecuteHybridTrajectory action gives
+    it. The laws move it to the base origin with the actual tip position,
+    ``ŵ_d = [f; τ + p(q) × f]``, so a pure normal force at the tip is ``λ N(q)`` (Eq. 4.2.6)
+    and complies with the contact model (Eq. 4.3.23) at the actual configuration. (Measured
+    wrenches are given at the base origin, as ``wam/ft/contact_wrench`` and the simulator's
+    ground truth give them.)"""
 
     q: np.ndarray
     v: np.ndarray
@@ -179,8 +181,8 @@ class JointSpaceHybridLaw:
         self, q: np.ndarray, v: np.ndarray, ref: Reference, wrench: np.ndarray, dt: float
     ) -> np.ndarray:
         """Joint torque of Eq. 4.3.6 at state ``(q, q̇)`` with the measured contact wrench
-        ``wrench`` (surface on probe, moment about the tip, base axes, as :class:`Reference`)
-        and time step ``dt`` (s)."""
+        ``wrench`` (surface on probe, base axes, moment about the base origin) and time step
+        ``dt`` (s)."""
         terms, gains = self.terms, self.gains
         terms.update(q, v)
         H, C, J = terms.H, terms.C, terms.J
@@ -194,7 +196,7 @@ class JointSpaceHybridLaw:
             previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
             self._previous_wrench = ref.wrench
             J_tip = terms.J_point.T  # Jᵀ of wrenches about the tip (ModelTerms)
-            error = J_tip @ (wrench - previous)
+            error = J.T @ wrench - J_tip @ previous
             self.force_feedback = Psi_f @ self.integral.step(error, dt, self.saturated)
             self.acceleration = ref.a + Psi_m @ feedback
             tau = H @ self.acceleration + C - J_tip @ ref.wrench + self.force_feedback

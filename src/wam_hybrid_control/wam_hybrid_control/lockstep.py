@@ -42,14 +42,12 @@ class Record:
     J: np.ndarray  # (K, 6, nq) the law's Jacobian
 
 
-def contact_wrench(
-    sim: Simulator, forces: np.ndarray, centres: np.ndarray, tip: np.ndarray
-) -> np.ndarray:
-    """``Σ λᵢ [nᵢ; (cᵢ − p_tip) × nᵢ]``: the simulator's contact forces as one wrench, moment
-    about the tip (the convention of ``hybrid_law.Reference``)."""
+def contact_wrench(sim: Simulator, forces: np.ndarray, centres: np.ndarray) -> np.ndarray:
+    """``Σ λᵢ [nᵢ; cᵢ × nᵢ]``: the simulator's contact forces as one wrench at the base origin
+    (as ``wam/ft/contact_wrench`` gives it)."""
     if sim.environment.count == 0:
         return np.zeros(6)
-    return point_contact_basis(centres - tip, sim.dynamics.contacts.normals) @ forces
+    return point_contact_basis(centres, sim.dynamics.contacts.normals) @ forces
 
 
 def run(sim: Simulator, law, reference: Callable[[float], Reference], cycles: int) -> Record:
@@ -63,13 +61,13 @@ def run(sim: Simulator, law, reference: Callable[[float], Reference], cycles: in
         q, v = sim.q.copy(), sim.v.copy()
         tip = sim.wam.frame_position(q, names.TIP_FRAME, data)
         sample = sim.sample
-        tau = law.torque(q, v, ref, contact_wrench(sim, sample.forces, sample.centres, tip), dt)
+        tau = law.torque(q, v, ref, contact_wrench(sim, sample.forces, sample.centres), dt)
         rows["H"].append(law.terms.H.copy())
         rows["J"].append(law.terms.J.copy())
         rows["commanded"].append(np.array(law.acceleration))
         rows["force_feedback"].append(np.array(getattr(law, "force_feedback", np.zeros(len(q)))))
         truth = sim.step(sim.transmission.currents_for(tau))
-        wrench = contact_wrench(sim, truth.contact_forces, truth.contact_points, np.zeros(3))
+        wrench = contact_wrench(sim, truth.contact_forces, truth.contact_points)
         for name, value in (
             ("time", t),
             ("q", q),

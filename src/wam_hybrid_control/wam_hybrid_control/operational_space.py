@@ -107,7 +107,7 @@ class OperationalSpaceHybridLaw:
             a_star = a_d + Psi_mo @ feedback
             previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
             self._previous_wrench = ref.wrench
-            error = at_origin(wrench - previous, terms.position)
+            error = wrench - at_origin(previous, terms.position)
             integral = self.integral.step(error, dt, self.saturated)
             force = -at_origin(ref.wrench, terms.position) + Psi_fo @ integral
         self.acceleration = J_pinv @ (a_star - terms.J_dot @ v)
