@@ -12,6 +12,9 @@
   <!-- Pinocchio: the 'pin' wheel from PyPI, or ros-jazzy-pinocchio on a ROS install. -->
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
   <!-- lockstep.py drives wam_sim's Simulator in-process (tests, benchmark, comparisons) -->

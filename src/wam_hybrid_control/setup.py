@@ -19,5 +19,9 @@ setup(
     maintainer_email="wam-suite@example.org",
     description=("Joint-space hybrid motion/force controller at 1 kHz (thesis ch. 4)."),
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "controller_node = wam_hybrid_control.controller_node:main",
+        ]
+    },
 )

@@ -1,0 +1,367 @@
+"""``controller_node``: the joint-space hybrid motion/force controller at 1 kHz (thesis ch. 4).
+
+Subscribes ``wam/joint_states_estimated`` (``sensor_msgs/JointState``: q and q̇ of cycle
+``k``, stamped ``t_k = k T``) and ``wam/ft/contact_wrench`` (``geometry_msgs/WrenchStamped``,
+frame ``wam_base``: the wrench the surface exerts on the probe, moment about the base origin).
+Publishes ``wam/joint_torque_command`` (``JointTorqueCommand``, ``cycle`` = k of the state it
+was computed from): exactly one command per arriving state (event-driven, so it runs in
+lockstep with the simulator and in real time with the driver), never from a timer.
+
+Action ``wam/execute_hybrid_trajectory`` (``ExecuteHybridTrajectory``): a goal is validated
+(``wam_hybrid_control.execution``: lengths, finite values, increasing times, limits, first
+point within ``start_tolerance`` of the state, desired wrenches complying with the contact
+model, Jᵀ f_cd ∈ N_j as Eq. 4.3.23 requires, and pressing); an invalid goal is accepted and
+at once aborted with the reason as its result message (rclpy's goal response carries none),
+and counted on /diagnostics. A valid goal preempts a running one (aborted, "preempted"), is
+executed with the law of parameter ``law``, sends feedback every ``feedback_cycles`` cycles,
+can be cancelled, and returns the error statistics (RMS/max joint and force errors, executed
+and missed cycles). With no goal the node holds the current pose with gravity compensation.
+
+Safety: torque saturation at ``torque_limit``; a contact goal aborts on a stale contact
+wrench, on a contact force beyond ``max_force`` and on loss of contact; a running goal aborts
+when no joint state arrived for ``state_timeout`` s (checked by a watchdog timer that only
+aborts, it computes no torque: without states there is nothing to answer, and the driver's own
+watchdog zeroes the motor currents). The safe reaction to every abort is the hold of the pose
+where it happened (gravity compensation, no desired force). Rejected and counted: joint states
+and wrenches of the wrong size, names, frame or with non-finite values; bad goals; bad
+parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from geometry_msgs.msg import WrenchStamped
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.task import Future
+from sensor_msgs.msg import JointState
+
+from wam_description import names
+from wam_description.model import shared_model
+from wam_description.node_support import (
+    log_interfaces,
+    publish_rejections_periodically,
+    run_node,
+    seconds,
+)
+from wam_description.parameters import LiveParameters, Spec
+from wam_description.reference import payload_names
+from wam_description.rejections import InputError, RejectionCounter
+from wam_hybrid_control.execution import (
+    LAWS,
+    ControllerSettings,
+    HybridController,
+    check_goal,
+    make_goal,
+)
+from wam_hybrid_control.hybrid_law import Gains
+from wam_interfaces.action import ExecuteHybridTrajectory
+from wam_interfaces.msg import JointTorqueCommand
+
+PACKAGE = "wam_hybrid_control"
+NODE_NAME = "controller_node"
+_JOINT = "one value per joint J1..J4"
+_TASK = "one value per twist/wrench component [x y z rx ry rz]"
+PARAMETERS = {
+    "payload": Spec(
+        "Probe on the JR3 (pawn: plane, dumbbell: walls).", choices=payload_names(), read_only=True
+    ),
+    "control_period": Spec(
+        "Period T (s) of the state stamps t_k = k T.", 1e-5, 0.1, read_only=True
+    ),
+    "law": Spec("Control law of the next goal.", choices=LAWS),
+    "kp": Spec(f"Eq. 4.3.6 K_p (1/s²), {_JOINT}.", 0.0, 1e6),
+    "kv": Spec(f"Eq. 4.3.6 K_v (1/s), {_JOINT}.", 0.0, 1e4),
+    "ki": Spec(f"Eq. 4.3.6 K_i (1/s), {_JOINT}.", 0.0, 1e4),
+    "integral_limit": Spec(f"Anti-windup bound of |K_i ∫| (N·m), {_JOINT}.", 0.0, 1e3),
+    "task_kp": Spec(f"Operational-space K_p, {_TASK}.", 0.0, 1e6),
+    "task_kv": Spec(f"Operational-space K_v, {_TASK}.", 0.0, 1e4),
+    "task_ki": Spec(f"Operational-space K_i, {_TASK}.", 0.0, 1e4),
+    "task_integral_limit": Spec(f"Operational-space anti-windup bound, {_TASK}.", 0.0, 1e3),
+    "torque_limit": Spec(f"Torque saturation (N·m), {_JOINT}, within the cable limits.", 0.0, 1e3),
+    "hold_kp": Spec(f"Hold K_p (1/s²), {_JOINT}.", 0.0, 1e6),
+    "hold_kv": Spec(f"Hold K_v (1/s), {_JOINT}.", 0.0, 1e4),
+    "stale_cycles": Spec(
+        "A contact goal aborts when the newest wrench is older (cycles).", 1, 100000
+    ),
+    "state_timeout": Spec(
+        "Wall-clock s without a joint state that abort a running goal.", 1e-3, 60.0
+    ),
+    "max_force": Spec("Contact force (N) beyond which a goal aborts.", 0.0, 1e4),
+    "contact_loss_force": Spec("Normal force (N) below which contact counts as lost.", 0.0, 1e3),
+    "contact_loss_cycles": Spec("Cycles of lost contact that abort a goal.", 1, 100000),
+    "start_tolerance": Spec("Largest joint gap (rad) between state and first point.", 0.0, 3.2),
+    "consistency_tolerance": Spec("Accepted relative residual of Eq. 4.3.23.", 0.0, 1.0),
+    "feedback_cycles": Spec("Action feedback every this many cycles.", 1, 100000),
+    "diagnostics_period": Spec("Period (s) of the counts on /diagnostics.", 0.01, 3600.0),
+}
+
+PUBLISHED = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+)
+RECEIVED = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+
+
+def _vector(values: dict[str, Any], name: str, size: int) -> np.ndarray:
+    vector = np.asarray(values[name], dtype=float)
+    if vector.shape != (size,):
+        raise InputError(f"parameter {name}: needs {size} values, got {len(values[name])}")
+    return vector
+
+
+def settings_from(values: dict[str, Any], effort_limit: np.ndarray) -> ControllerSettings:
+    """The controller settings of the node's parameters (cross-field checks included)."""
+    torque_limit = _vector(values, "torque_limit", 4)
+    if np.any(torque_limit > effort_limit):
+        raise InputError(
+            f"parameter torque_limit: {torque_limit.tolist()} beyond the cable limits "
+            f"{effort_limit.tolist()} N·m"
+        )
+    joint = Gains(*(_vector(values, n, 4) for n in ("kp", "kv", "ki", "integral_limit")))
+    task = Gains(
+        *(_vector(values, n, 6) for n in ("task_kp", "task_kv", "task_ki", "task_integral_limit"))
+    )
+    return ControllerSettings(
+        law=str(values["law"]),
+        joint_gains=joint,
+        task_gains=task,
+        torque_limit=torque_limit,
+        hold_kp=_vector(values, "hold_kp", 4),
+        hold_kv=_vector(values, "hold_kv", 4),
+        stale_cycles=int(values["stale_cycles"]),
+        max_force=float(values["max_force"]),
+        contact_loss_force=float(values["contact_loss_force"]),
+        contact_loss_cycles=int(values["contact_loss_cycles"]),
+        start_tolerance=float(values["start_tolerance"]),
+        consistency_tolerance=float(values["consistency_tolerance"]),
+    )
+
+
+class ActiveGoal:
+    """The goal handle being executed and the future its execute callback awaits."""
+
+    def __init__(self, handle: Any) -> None:
+        self.handle = handle
+        self.done = Future()
+
+
+class ControllerNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.rejections = RejectionCounter()
+        self.controller: HybridController | None = None
+        self.params = LiveParameters(
+            self, PACKAGE, NODE_NAME, PARAMETERS, self._apply, self.rejections
+        )
+        p = self.params
+        self.period = float(p["control_period"])
+        self.q = self.v = self.wrench = None
+        self.state_cycle = self.wrench_cycle = None
+        self.state_wall = 0.0
+        self.active: ActiveGoal | None = None
+        self.status = {"commands": 0, "goals_succeeded": 0, "goals_aborted": 0, "goals_canceled": 0}
+        self.command = JointTorqueCommand()
+        self.pub = self.create_publisher(
+            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
+        )
+        self.create_subscription(
+            JointState, names.JOINT_STATES_ESTIMATED_TOPIC, self.on_state, RECEIVED
+        )
+        self.create_subscription(
+            WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, self.on_wrench, RECEIVED
+        )
+        self.action_server = ActionServer(
+            self,
+            ExecuteHybridTrajectory,
+            names.EXECUTE_HYBRID_TRAJECTORY_ACTION,
+            execute_callback=self.execute,
+            goal_callback=lambda _: GoalResponse.ACCEPT,
+            cancel_callback=self.on_cancel,
+        )
+        self.watchdog = self.create_timer(0.25 * float(p["state_timeout"]), self.check_state_age)
+        self.diagnostics_timer = publish_rejections_periodically(
+            self, self.rejections, float(p["diagnostics_period"]), {"controller": self.status}
+        )
+        log_interfaces(self, actions=(names.EXECUTE_HYBRID_TRAJECTORY_ACTION,))
+        self.get_logger().info(f"law {p['law']}, payload {p['payload']}, holding until a goal")
+
+    # --- parameters ----------------------------------------------------------------------
+    def _apply(self, values: dict[str, Any]) -> None:
+        wam = shared_model(str(values["payload"]))
+        settings = settings_from(values, wam.effort_limit)  # validates before any change
+        if self.controller is None:
+            self.wam = wam
+            self.controller = HybridController(wam, settings)
+        else:
+            self.controller.update_settings(settings)
+            self.watchdog.timer_period_ns = int(0.25e9 * float(values["state_timeout"]))
+            self.diagnostics_timer.timer_period_ns = int(1e9 * float(values["diagnostics_period"]))
+        self.state_timeout = float(values["state_timeout"])
+        self.feedback_cycles = int(values["feedback_cycles"])
+
+    def reject(self, kind: str, err: InputError) -> None:
+        self.rejections.count(kind)
+        self.get_logger().warning(f"rejected {kind}: {err}", throttle_duration_sec=1.0)
+
+    # --- inputs ---------------------------------------------------------------------------
+    def _cycle(self, stamp: Any) -> tuple[float, int]:
+        t = seconds(stamp)
+        return t, round(t / self.period)
+
+    def on_wrench(self, msg: WrenchStamped) -> None:
+        try:
+            if msg.header.frame_id not in ("", names.BASE_FRAME):
+                raise InputError(f"frame_id {msg.header.frame_id!r} is not {names.BASE_FRAME!r}")
+            f, m = msg.wrench.force, msg.wrench.torque
+            wrench = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+            if not np.all(np.isfinite(wrench)):
+                raise InputError("non-finite wrench")
+        except InputError as err:
+            self.reject("contact_wrench", err)
+            return
+        self.wrench, self.wrench_cycle = wrench, self._cycle(msg.header.stamp)[1]
+
+    def _state(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
+        if msg.name and list(msg.name) != list(names.JOINT_NAMES):
+            raise InputError(f"joint names {list(msg.name)} are not {list(names.JOINT_NAMES)}")
+        if len(msg.position) != 4 or len(msg.velocity) != 4:
+            raise InputError("needs 4 positions and 4 velocities")
+        q, v = np.array(msg.position, dtype=float), np.array(msg.velocity, dtype=float)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise InputError("non-finite position or velocity")
+        return q, v
+
+    def on_state(self, msg: JointState) -> None:
+        try:
+            q, v = self._state(msg)
+        except InputError as err:
+            self.reject("joint_state", err)
+            return
+        t, cycle = self._cycle(msg.header.stamp)
+        self.q, self.v, self.state_cycle, self.state_wall = q, v, cycle, time.monotonic()
+        tau, outcome = self.controller.step(
+            q, v, t, cycle, self.wrench, self.wrench_cycle, self.period
+        )
+        command = self.command
+        command.header.stamp = msg.header.stamp
+        command.cycle = cycle
+        command.effort = tau.tolist()
+        self.pub.publish(command)
+        self.status["commands"] += 1
+        if self.active is not None:
+            self._report(outcome)
+
+    # --- goals ----------------------------------------------------------------------------
+    def _report(self, outcome) -> None:
+        if outcome.status == "running":
+            if self.controller.statistics.cycles % self.feedback_cycles == 0:
+                feedback = ExecuteHybridTrajectory.Feedback()
+                feedback.time_from_start.sec = int(outcome.time_from_start)
+                feedback.time_from_start.nanosec = int(1e9 * (outcome.time_from_start % 1.0))
+                feedback.position_error = outcome.position_error.tolist()
+                feedback.force_error = outcome.force_error
+                self.active.handle.publish_feedback(feedback)
+        elif outcome.status in ("succeeded", "aborted"):
+            self._finish(outcome.status, outcome.message)
+
+    def _result(self, success: bool, message: str) -> ExecuteHybridTrajectory.Result:
+        s = self.controller.statistics
+        return ExecuteHybridTrajectory.Result(
+            success=success,
+            message=message,
+            rms_position_error=s.rms_position(4),
+            max_position_error=s.position_max,
+            rms_force_error=s.rms_force(),
+            max_force_error=s.force_max,
+            missed_control_cycles=s.missed,
+            executed_cycles=s.cycles,
+        )
+
+    def _finish(self, status: str, message: str) -> None:
+        """Resolve the active goal's future (its execute callback then sets the status)."""
+        active, self.active = self.active, None
+        if active is None or active.done.done():
+            return
+        s = self.controller.statistics
+        if s.saturated:
+            message += f"; torque saturated in {s.saturated} cycles"
+        self.status[f"goals_{status}"] += 1
+        log = self.get_logger().info if status == "succeeded" else self.get_logger().warning
+        log(f"goal {status}: {message}")
+        active.done.set_result((status, self._result(status == "succeeded", message)))
+
+    def _validated(self, request: Any):
+        if self.q is None:
+            raise InputError("no joint state received yet on " + names.JOINT_STATES_ESTIMATED_TOPIC)
+        trajectory = request.trajectory
+        if trajectory.joint_names and list(trajectory.joint_names) != list(names.JOINT_NAMES):
+            raise InputError(f"joint_names must be {list(names.JOINT_NAMES)} (or empty)")
+        points = trajectory.points
+        model = request.contact_model
+        goal = make_goal(
+            self.wam,
+            [seconds(p.time_from_start) for p in points],
+            [list(p.positions) for p in points],
+            [list(p.velocities) for p in points],
+            [list(p.accelerations) for p in points],
+            [
+                [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z]
+                for w in request.desired_wrenches
+            ],
+            int(model.type),
+            [[n.x, n.y, n.z] for n in model.surface_normals],
+        )
+        check_goal(self.wam, goal, self.q, self.controller.settings)
+        return goal
+
+    async def execute(self, handle: Any) -> ExecuteHybridTrajectory.Result:
+        try:
+            goal = self._validated(handle.request)
+        except (InputError, ValueError) as err:
+            self.reject("goal", InputError(str(err)))
+            handle.abort()
+            return self._rejected(f"goal rejected: {err}")
+        if self.active is not None:
+            self._finish("aborted", "preempted by a newer goal")
+        self.controller.start(goal)
+        active = self.active = ActiveGoal(handle)
+        self.get_logger().info(
+            f"executing {len(goal.times)} points over {goal.duration:.3f} s "
+            f"({'free motion' if goal.contacts is None else 'contact'})"
+        )
+        status, result = await active.done
+        {"succeeded": handle.succeed, "aborted": handle.abort, "canceled": handle.canceled}[
+            status
+        ]()
+        return result
+
+    def _rejected(self, message: str) -> ExecuteHybridTrajectory.Result:
+        return ExecuteHybridTrajectory.Result(success=False, message=message)
+
+    def on_cancel(self, handle: Any) -> CancelResponse:
+        if self.active is not None and self.active.handle.goal_id == handle.goal_id:
+            self.controller.stop(self.q)
+            self._finish("canceled", "canceled; holding the pose")
+        return CancelResponse.ACCEPT
+
+    def check_state_age(self) -> None:
+        """Watchdog: a running goal without joint states for ``state_timeout`` s aborts."""
+        age = time.monotonic() - self.state_wall
+        if self.active is not None and age > self.state_timeout:
+            self.controller.stop(self.q)
+            self._finish("aborted", f"stale joint state: none for {age:.3f} s")
+
+
+def main() -> None:
+    run_node(ControllerNode, executor_factory=EventsExecutor)
+
+
+if __name__ == "__main__":
+    main()
