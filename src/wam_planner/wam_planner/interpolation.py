@@ -4,13 +4,16 @@
 2. the end-effector path p(t) through p_k = κₚ(q_k), on the surface: on a sphere by the
    rolling-and-wrapping interpolation of ``wam_interp.sphere``, on a plane by a clamped cubic
    spline in plane coordinates;
-3. the Newton–Raphson correction of Eq. 2.4.10, position only (the 4-DOF WAM can track p but
-   not R): q ← q + J′(q)† (p(t) − κₚ(q)) with J′ the linear rows of the Jacobian of Eq. 2.4.11
-   (the velocity of the tip point itself), repeated until ‖p(t) − κₚ(q)‖ ≤ tolerance.
+3. the correction of Eq. 2.4.10, position only (the 4-DOF WAM can track p but not R), done
+   on one branch of the self-motion: q(t) is the configuration on κₚ(q) = p(t) closest to
+   q_org(t), followed by continuation along t from q₀ with damped least squares, and q̇, q̈
+   are the time derivatives of that q(t) (implicit-function theorem), see
+   :mod:`wam_planner.lifting`. At the ends q = q_org, so the knots q₀, qₙ and the
+   velocities ξ₀, ξₙ are kept.
 
-Velocities and accelerations are those of q_org moved, with minimal norm, onto the surface's
-tangent: q̇ = q̇_org + J†(ṗ − J q̇_org), q̈ = q̈_org + J†(p̈ − J̇q̇ − J q̈_org), so that J q̇ = ṗ
-and J q̈ + J̇ q̇ = p̈ hold at every sample.
+:class:`Interpolant` does the sequential part (the continuation on a grid of two points per
+knot interval) once; :meth:`Interpolant.sample` then corrects any sample grid at once, so
+the time-scaling rounds of the planner resample without repeating it.
 """
 
 from __future__ import annotations
@@ -23,13 +26,14 @@ from scipy.interpolate import CubicSpline
 
 from wam_interp.sphere import SphereInterpolator
 from wam_planner.kinematics import WamKinematics
+from wam_planner.lifting import LiftError, LiftSettings, Path, continuation, correct
 from wam_planner.surfaces import Plane, Sphere
 
-HALVINGS = 10  # step halvings per Newton–Raphson iteration of Eq. 2.4.10
+COARSE_PER_INTERVAL = 2  # continuation points per knot interval
 
 
 class InterpolationError(RuntimeError):
-    """The Newton–Raphson correction of Eq. 2.4.10 did not reach its tolerance."""
+    """The correction of Eq. 2.4.10 failed (singular configuration, branch change)."""
 
 
 class Samples(NamedTuple):
@@ -43,60 +47,87 @@ class Samples(NamedTuple):
 
 
 def surface_path(
-    surface: Plane | Sphere, points: NDArray, times: NDArray, v0: NDArray, vn: NDArray, t: NDArray
-) -> tuple[NDArray, NDArray, NDArray]:
-    """p, ṗ, p̈ at ``t`` of the on-surface interpolation of ``points`` (A2.3 step 2)."""
+    surface: Plane | Sphere, points: NDArray, times: NDArray, v0: NDArray, vn: NDArray
+) -> Path:
+    """t ↦ (p, ṗ, p̈) of the on-surface interpolation of ``points`` (A2.3 step 2)."""
     points = surface.project(points)
     if isinstance(surface, Sphere):
         normals = surface.normals(points[[0, -1]])
         v0 = v0 - (v0 @ normals[0]) * normals[0]
         vn = vn - (vn @ normals[1]) * normals[1]
-        curve = SphereInterpolator(points, times, v0, vn, surface.center, surface.radius)
-        return curve.evaluate(t)
+        return SphereInterpolator(points, times, v0, vn, surface.center, surface.radius).evaluate
     spline = CubicSpline(
         times,
         surface.coordinates(points),
         bc_type=((1, surface.coordinates(v0[None])[0]), (1, surface.coordinates(vn[None])[0])),
     )
-    return (
-        surface.point(spline(t)),
-        spline(t, 1) @ surface.basis,
-        spline(t, 2) @ surface.basis,
-    )
+
+    def evaluate(t: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        return (
+            surface.point(spline(t)),
+            spline(t, 1) @ surface.basis,
+            spline(t, 2) @ surface.basis,
+        )
+
+    return evaluate
 
 
-def _newton_raphson(
-    kinematics: WamKinematics, q: NDArray, p: NDArray, tolerance: float, max_iterations: int
-) -> NDArray:
-    """Eq. 2.4.10 at every sample: q ← q + δ J′(q)†(p − κₚ(q)), until ‖p − κₚ(q)‖ ≤ tolerance.
+def spline_path(times: NDArray, knots: NDArray, xi0: NDArray, xin: NDArray) -> Path:
+    """t ↦ (q_org, q̇_org, q̈_org) of the clamped cubic spline through the knots (step 1)."""
+    spline = CubicSpline(times, knots, bc_type=((1, xi0), (1, xin)))
+    return lambda t: (spline(t), spline(t, 1), spline(t, 2))
 
-    δ = 1 (the thesis' step) unless it does not reduce a sample's distance; then δ is halved
-    for that sample (near a singular configuration the full step can overshoot).
-    """
-    position = kinematics.position(q)
-    distance = np.linalg.norm(p - position, axis=1)
-    for _ in range(max_iterations):
-        if np.max(distance) <= tolerance:
-            return q
-        _, jac, _, _ = kinematics.first_order(q)
-        step = np.einsum("kqi,ki->kq", np.linalg.pinv(jac), p - position)
-        length = np.ones(len(q))
-        for _ in range(HALVINGS):
-            trial = q + length[:, None] * step
-            trial_distance = np.linalg.norm(p - kinematics.position(trial), axis=1)
-            worse = (trial_distance >= distance) & (distance > tolerance)
-            if not np.any(worse):
-                break
-            length[worse] *= 0.5
-        q = np.where(worse[:, None], q, trial)
-        position = kinematics.position(q)
-        distance = np.linalg.norm(p - position, axis=1)
-    if np.max(distance) <= tolerance:
-        return q
-    raise InterpolationError(
-        f"Eq. 2.4.10 correction left {np.max(distance):.3g} m after {max_iterations} "
-        "iterations (too few knots, or the path crosses a singular configuration?)"
-    )
+
+class Interpolant:
+    """The A2.3 trajectory through ``knots`` at ``times`` (with ξ₀, ξₙ) on ``surface``."""
+
+    def __init__(
+        self,
+        kinematics: WamKinematics,
+        surface: Plane | Sphere | None,
+        times: NDArray,
+        knots: NDArray,
+        xi0: NDArray,
+        xin: NDArray,
+        settings: LiftSettings | None = None,
+    ) -> None:
+        self.kinematics, self.surface = kinematics, surface
+        self.settings = settings = settings or LiftSettings()
+        self.reference = spline_path(times, knots, xi0, xin)
+        if surface is None:
+            return
+        _, jac, _, _ = kinematics.first_order(knots[[0, -1]])
+        self.target = surface_path(
+            surface, kinematics.position(knots), times, jac[0] @ xi0, jac[1] @ xin
+        )
+        fine = np.linspace(times[0], times[-1], COARSE_PER_INTERVAL * (len(times) - 1) + 1)
+        try:
+            self.coarse = continuation(
+                kinematics, self.target, self.reference, fine, knots[0], settings
+            )
+        except LiftError as err:
+            raise InterpolationError(f"Eq. 2.4.10 correction: {err}") from None
+        end = float(np.max(np.abs(self.coarse.positions[-1] - knots[-1])))
+        if end > 1e-6:
+            raise InterpolationError(
+                f"Eq. 2.4.10 correction ends {end:.3g} rad from the goal (another branch of "
+                "the self-motion)"
+            )
+
+    def sample(self, t: NDArray) -> Samples:
+        """q, q̇, q̈ at the times ``t`` (within the knots' time span)."""
+        if self.surface is None:
+            return Samples(t, *self.reference(t), 0.0)
+        try:
+            path = correct(
+                self.kinematics, self.target, self.reference, self.coarse, t, self.settings
+            )
+        except LiftError as err:
+            raise InterpolationError(f"Eq. 2.4.10 correction: {err}") from None
+        violation = float(
+            np.max(np.abs(self.surface(self.kinematics.position(path.positions)).value))
+        )
+        return Samples(t, path.positions, path.velocities, path.accelerations, violation)
 
 
 def interpolate(
@@ -107,24 +138,6 @@ def interpolate(
     xi0: NDArray,
     xin: NDArray,
     t: NDArray,
-    tolerance: float = 1e-9,
-    max_iterations: int = 20,
 ) -> Samples:
     """Sample the A2.3 trajectory through ``knots`` at ``t``."""
-    spline = CubicSpline(times, knots, bc_type=((1, xi0), (1, xin)))
-    q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
-    if surface is None:
-        return Samples(t, q, qd, qdd, 0.0)
-    _, jac0, _, _ = kinematics.first_order(knots[[0, -1]])
-    p, pd, pdd = surface_path(
-        surface, kinematics.position(knots), times, jac0[0] @ xi0, jac0[1] @ xin, t
-    )
-    q = _newton_raphson(kinematics, q, p, tolerance, max_iterations)
-    kin = kinematics.evaluate(q)
-    pinv = np.linalg.pinv(kin.jacobian)
-    qd = qd + np.einsum("kqi,ki->kq", pinv, pd - np.einsum("kiq,kq->ki", kin.jacobian, qd))
-    drift = np.einsum("kiqr,kq,kr->ki", kin.hessian, qd, qd)
-    residual = pdd - drift - np.einsum("kiq,kq->ki", kin.jacobian, qdd)
-    qdd = qdd + np.einsum("kqi,ki->kq", pinv, residual)
-    violation = float(np.max(np.abs(surface(kin.position).value)))
-    return Samples(t, q, qd, qdd, violation)
+    return Interpolant(kinematics, surface, times, knots, xi0, xin).sample(t)

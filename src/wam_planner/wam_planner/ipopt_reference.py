@@ -132,3 +132,46 @@ def solve_with_ipopt(
     return IpoptResult(
         knots, float(result["f"]), int(stats["iter_count"]), seconds, stats["return_status"]
     )
+
+
+def solve_example_2_2_with_ipopt(partitions: int, tolerance: float = 1e-10) -> IpoptResult:
+    """Example 2.2's P2.6 (Eq. 2.5.4 on S², trapezoidal rule, ÿ at the ends from ξ₀, ξₙ).
+
+    Written out again in CasADi from Eqs. 2.3.16, 2.3.25 with the constraints ‖y_k‖² = 1 at
+    the interior knots, solved by IPOPT from the geodesic guess of the example.
+    """
+    from wam_planner.examples import example_2_2
+
+    n = partitions
+    h = 1.0 / n
+    x = ca.SX.sym("x", 3 * (n - 1))
+    y = [ca.DM(example_2_2.START)] + [x[3 * k : 3 * k + 3] for k in range(n - 1)]
+    y.append(ca.DM(example_2_2.GOAL))
+    cost = 0
+    for k in range(n + 1):
+        if k == 0:
+            a = 2.0 * (y[1] - y[0]) / h**2 - 2.0 * ca.DM(example_2_2.START_VELOCITY) / h
+        elif k == n:
+            a = 2.0 * (y[n - 1] - y[n]) / h**2 + 2.0 * ca.DM(example_2_2.GOAL_VELOCITY) / h
+        else:
+            a = (y[k - 1] - 2.0 * y[k] + y[k + 1]) / h**2
+        tangential = ca.dot(a, a) - ca.dot(y[k], a) ** 2 / ca.dot(y[k], y[k])
+        cost += (0.5 * h if k in (0, n) else h) * tangential
+    constraints = [ca.dot(y[k], y[k]) - 1.0 for k in range(1, n)]
+    solver = ca.nlpsol(
+        "example_2_2",
+        "ipopt",
+        {"x": x, "f": cost, "g": ca.vertcat(*constraints)},
+        {"ipopt.tol": tolerance, "ipopt.print_level": 0, "print_time": False},
+    )
+    times = np.linspace(0.0, 1.0, n + 1)[1:-1]
+    started = time.perf_counter()
+    result = solver(x0=example_2_2.geodesic(times).reshape(-1), lbg=0.0, ubg=0.0)
+    seconds = time.perf_counter() - started
+    stats = solver.stats()
+    knots = np.vstack(
+        [example_2_2.START, np.asarray(result["x"]).reshape(n - 1, 3), example_2_2.GOAL]
+    )
+    return IpoptResult(
+        knots, float(result["f"]), int(stats["iter_count"]), seconds, stats["return_status"]
+    )

@@ -53,7 +53,14 @@ _GBSV = scipy.linalg.get_lapack_funcs("gbsv", (np.zeros(1),))
 
 
 class ConvergenceError(RuntimeError):
-    """Newton's method did not reach the tolerance within the iteration budget."""
+    """Newton's method did not reach the tolerance (budget, line search or a numerical failure).
+
+    ``residual`` is ‖F‖ of the best iterate seen (∞ if none was evaluated).
+    """
+
+    def __init__(self, message: str, residual: float = np.inf) -> None:
+        super().__init__(message)
+        self.residual = float(residual)
 
 
 class InfeasibleGuessError(ValueError):
@@ -65,6 +72,9 @@ class NewtonSettings:
     """Tolerances and budgets of A2.2, the barrier schedule and the globalisation."""
 
     tolerance: float = 1e-8  # on ‖F‖ (‖∇J̃′‖ with the multiplier terms) at the final n and τ
+    # ‖F‖ cannot fall below its rounding error ≈ ε σ ‖y‖ √N (σ the largest Hessian diagonal
+    # entry, growing like h⁻³): the test is ‖F‖ ≤ max(tolerance, roundoff × ε σ max(1, ‖y‖∞) √N)
+    roundoff: float = 1.0
     max_iterations: int = 60  # per Newton solve (one n, one τ)
     initial_partitions: int = 16  # the small n of A2.2 step 1 (upper bound)
     barrier_initial: float = 1e-3
@@ -281,8 +291,8 @@ class _KKT:
         band[2 * self.bw, self._shift_index] += shift
         rhs = np.hstack([rhs_y, -res.mu]).reshape(-1)
         _, _, solution, info = _GBSV(self.bw, self.bw, band, rhs, overwrite_ab=True)
-        if info > 0:
-            raise np.linalg.LinAlgError("singular matrix")
+        if info > 0:  # singular: no direction for this shift (the caller raises it)
+            return np.full(r.size, np.nan)
         solution = solution.reshape(-1, self.block)
         dy = solution[:, : self.p]
         along = np.einsum("kjp,kp->kj", jac.bound_gradient, dy)
@@ -355,6 +365,7 @@ class _KKT:
             if float(np.max(np.abs(value))) <= settings.restoration_tolerance:
                 break
             gram = np.einsum("kip,kjp->kij", gradient, gradient)
+            gram += 1e-14 * np.eye(self.m) * (1.0 + np.trace(gram, axis1=1, axis2=2))[:, None, None]
             correction = np.einsum(
                 "kip,ki->kp", gradient, np.linalg.solve(gram, value[..., None])[..., 0]
             )
@@ -415,10 +426,11 @@ def _regularised_step(
             if curvature >= settings.curvature * scale * length and slope < 0.0:
                 return _Step(d, shift, slope, rho)
         shift = _next_shift(shift, scale, settings)
+    norm = float(np.linalg.norm(r))
     raise ConvergenceError(
-        f"no descent direction at n={kkt.disc.n}, barrier {kkt.barrier:.1e} with the Hessian "
-        f"shifted by up to {settings.max_shift * scale:.1e}: residual ‖∇J̃′‖ = "
-        f"{float(np.linalg.norm(r)):.3e}"
+        f"line search failed at n={kkt.disc.n}, barrier {kkt.barrier:.1e} with the Hessian "
+        f"shifted by up to {settings.max_shift * scale:.1e}: residual ‖∇J̃′‖ = {norm:.3e}",
+        norm,
     )
 
 
@@ -452,6 +464,17 @@ def _line_search(
     return None
 
 
+def effective_tolerance(
+    kkt: _KKT, v: NDArray, ev: Evaluation, settings: NewtonSettings, tolerance: float
+) -> float:
+    """max(tolerance, roundoff × ε σ max(1, ‖y‖∞) √N): the scaled test of ``roundoff``."""
+    diagonal = np.diagonal(ev.hessian.blocks[:, 0], axis1=1, axis2=2)
+    sigma = float(np.max(np.abs(diagonal), initial=0.0))
+    size = max(1.0, float(np.max(np.abs(kkt.split(v).x), initial=0.0)))
+    floor = settings.roundoff * np.finfo(float).eps * sigma * size * np.sqrt(v.size)
+    return max(tolerance, floor)
+
+
 def newton_solve(
     kkt: _KKT,
     v: NDArray,
@@ -459,19 +482,35 @@ def newton_solve(
     log: list[IterationRecord],
     tolerance: float,
 ) -> tuple[NDArray, float]:
-    """Inner loop of A2.2 (Eq. 2.4.6) until ‖F‖ ≤ tolerance; returns (Q, ‖F‖).
+    """Inner loop of A2.2 (Eq. 2.4.6) until ‖F‖ ≤ tolerance (scaled); returns (Q, ‖F‖).
 
     Each iteration solves the regularised Newton system (:func:`_regularised_step`) and
     backtracks (:func:`_line_search`); where no step length passes, δ is raised and the
-    direction recomputed. Raises :class:`ConvergenceError` when the budget is exhausted.
+    direction recomputed. Raises :class:`ConvergenceError` when the budget is exhausted or
+    on any numerical failure, with the best residual seen.
     """
+    best = [np.inf]
+    try:
+        return _newton_iterations(kkt, v, settings, log, tolerance, best)
+    except (np.linalg.LinAlgError, FloatingPointError, ValueError) as err:
+        if isinstance(err, InfeasibleGuessError):
+            raise
+        raise ConvergenceError(
+            f"numerical failure at n={kkt.disc.n}: {err}; best residual ‖∇J̃′‖ = {best[0]:.3e}",
+            best[0],
+        ) from None
+
+
+def _newton_iterations(kkt, v, settings, log, tolerance, best) -> tuple[NDArray, float]:
     v = kkt.restore(v, settings)
     r, ev = kkt.residual(v)
     if ev is None:
         raise InfeasibleGuessError("the iterate left the barrier's domain")
+    tolerance = effective_tolerance(kkt, v, ev, settings, tolerance)
     penalty = 0.0
     for iteration in range(settings.max_iterations + 1):
         norm = float(np.linalg.norm(r))
+        best[0] = min(best[0], norm)
         if norm <= tolerance:
             log.append(IterationRecord(kkt.disc.n, kkt.barrier, iteration, norm, 0.0, ev.cost))
             return v, norm
@@ -481,7 +520,10 @@ def newton_solve(
         step = _regularised_step(kkt, v, r, ev, penalty, None, settings)
         accepted = _line_search(kkt, v, r, ev, step, settings)
         while accepted is None:
-            step = _regularised_step(kkt, v, r, ev, penalty, step.shift, settings)
+            try:
+                step = _regularised_step(kkt, v, r, ev, penalty, step.shift, settings)
+            except ConvergenceError as err:
+                raise ConvergenceError(str(err), best[0]) from None
             accepted = _line_search(kkt, v, r, ev, step, settings)
         penalty = step.penalty
         point, length, r_next, ev_next = accepted
@@ -500,7 +542,8 @@ def newton_solve(
         v, r, ev = point, r_next, ev_next
     raise ConvergenceError(
         f"no convergence within {settings.max_iterations} Newton iterations at n={kkt.disc.n}: "
-        f"residual ‖∇J̃′‖ = {float(np.linalg.norm(r)):.3e} > tolerance {tolerance:.1e}"
+        f"residual ‖∇J̃′‖ = {float(np.linalg.norm(r)):.3e} > tolerance {tolerance:.1e}",
+        best[0],
     )
 
 

@@ -1,15 +1,30 @@
 """The two-step planner of §2.4 for the WAM: Newton's method on P2.6, then A2.3.
 
 Builds problem Pr2.6 (Eqs. 2.5.5–2.5.9, or a plane surface, or no surface) from the WAM
-model, solves it (:func:`wam_planner.newton.solve`) from joint-space straight-line knots moved
-onto the surface, interpolates (:mod:`wam_planner.interpolation`) and, if the samples exceed
-the joint velocity limits, stretches time linearly (:mod:`wam_planner.time_scaling`).
+model, solves it (:func:`wam_planner.newton.solve`), interpolates
+(:mod:`wam_planner.interpolation`) and, if the samples exceed the joint velocity limits,
+stretches time linearly (:mod:`wam_planner.time_scaling`). Before it returns, the samples
+pass the usability checks of :mod:`wam_planner.usability`; every failure raises
+:class:`PlanningError` naming the stage.
 
-The thesis leaves the initial guess open. When Newton's method does not converge from the
-straight-line guess, the planner continues on the problem data: it solves with the alignment
-weight of Eq. 2.5.9 scaled down and the joint-space weights β, γ scaled up (``continuation``:
-(0.1, 100), (0.3, 10), i.e. a better conditioned, nearly convex problem first) and starts
-each next solve from the previous knots, ending with the requested weights.
+Initial curves (the thesis leaves the guess open), tried in turn until Newton converges:
+
+1. the request's own initial trajectory (a warm start), if any;
+2. joint-space straight-line knots, each moved to the nearest on-surface configuration;
+3. the surface path from the start tip to the goal tip (geodesic on a sphere, straight on a
+   plane) lifted to joint space on the start's branch, closest to the straight joint line
+   (:func:`wam_planner.lifting.continuation`).
+
+When no direct solve converges, the planner continues on the problem data from each curve:
+it solves with the alignment weight of Eq. 2.5.9 scaled down and the joint-space weights
+β, γ scaled up (``continuation``: (0.1, 100), (0.3, 10), i.e. a better conditioned, nearly
+convex problem first) and starts each next solve from the previous knots, ending with the
+requested weights.
+
+Joint limits for all t (Eq. 2.5.5): P2.6 bounds the knots only. Where a sample of the A2.3
+trajectory leaves a limit, the bound of that joint is tightened by the excess (plus
+``limit_refinement_margin``) and P2.6 is solved again from the previous knots, up to
+``limit_refinement_rounds`` times.
 """
 
 from __future__ import annotations
@@ -23,19 +38,39 @@ from scipy.interpolate import interp1d
 
 from wam_description.model import WamModel
 from wam_planner.constraints import box_bounds
-from wam_planner.interpolation import Samples, interpolate
+from wam_planner.interpolation import Interpolant, InterpolationError, Samples
 from wam_planner.kinematics import WamKinematics
 from wam_planner.lagrangians import SquaredNorm
-from wam_planner.newton import ConvergenceError, NewtonSettings, Solution, linear_guess, solve
-from wam_planner.problem import VariationalProblem
-from wam_planner.projection import nearest_on_surface
+from wam_planner.lifting import LiftError, continuation
+from wam_planner.newton import (
+    ConvergenceError,
+    InfeasibleGuessError,
+    NewtonSettings,
+    Solution,
+    linear_guess,
+    solve,
+)
+from wam_planner.problem import ConstraintViolationError, VariationalProblem
+from wam_planner.projection import ProjectionError, nearest_on_surface
 from wam_planner.surfaces import Plane, Sphere
 from wam_planner.time_scaling import scale_time, velocity_scale
+from wam_planner.usability import Expected, Tolerances, UnusablePlanError, check
 from wam_planner.wam_costs import EndEffectorSpeed, NormalAlignment, SurfaceConstraint
+
+STAGES = ("projection", "newton", "interpolation", "time scaling", "check")
 
 
 class VelocityLimitError(ValueError):
     """The velocity limits need time scaling, which non-zero end velocities forbid."""
+
+
+class PlanningError(RuntimeError):
+    """A plan failed at ``stage`` (one of :data:`STAGES`); ``residual`` is the best ‖F‖ of
+    Newton's iterates (∞ if Newton did not run, 0 when it converged)."""
+
+    def __init__(self, stage: str, message: str, residual: float = np.inf) -> None:
+        super().__init__(f"{stage}: {message}")
+        self.stage, self.residual = stage, float(residual)
 
 
 @dataclass(frozen=True)
@@ -60,6 +95,9 @@ class PlanRequest:
     enforce_joint_limits: bool = True
     partitions: int = 64
     sample_period: float = 1e-3
+    # warm start: knots (M, nq) at times (M,) from 0 to duration, or None
+    initial_times: NDArray | None = None
+    initial_knots: NDArray | None = None
 
 
 @dataclass(frozen=True)
@@ -73,6 +111,11 @@ class PlannerSettings:
     velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
     time_scaling_rounds: int = 5
     time_scaling_margin: float = 1e-3  # stretch this much beyond the factor the samples need
+    limit_refinement_rounds: int = 3
+    max_partitions: int = 1024  # A2.2 doubles n up to this when A2.3 fails on too few knots
+    limit_refinement_margin: float = 1e-3  # rad, beyond a sample's excess
+    lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
+    usability: Tolerances = field(default_factory=Tolerances)
 
 
 @dataclass
@@ -80,7 +123,12 @@ class Plan:
     solution: Solution
     samples: Samples
     time_scale: float
-    solve_time: float
+    solve_time: float  # s, Newton (all initial curves and rounds tried)
+
+    @property
+    def duration(self) -> float:
+        """s, the duration of the returned trajectory (the request's × time_scale)."""
+        return float(self.samples.times[-1] - self.samples.times[0])
 
 
 class Planner:
@@ -90,8 +138,11 @@ class Planner:
         self.model, self.settings = model, settings
         self.kinematics = WamKinematics(model)
 
-    def problem(self, request: PlanRequest) -> VariationalProblem:
-        """Pr2.6: Eq. 2.5.8 with the surface constraint and, if asked, joint limits (2.5.5)."""
+    def problem(self, request: PlanRequest, margins: NDArray | None = None) -> VariationalProblem:
+        """Pr2.6: Eq. 2.5.8 with the surface constraint and, if asked, joint limits (2.5.5).
+
+        ``margins`` (rad, per joint) tighten both limits (the refinement of the module doc).
+        """
         w = request.weights
         velocity_terms = [EndEffectorSpeed(self.kinematics, w.ee_speed), SquaredNorm(w.joint_speed)]
         acceleration_terms = [SquaredNorm(w.joint_acceleration)]
@@ -101,8 +152,11 @@ class Planner:
             acceleration_terms.insert(
                 0, NormalAlignment(self.kinematics, request.surface, w.alignment)
             )
+        margins = np.zeros(self.model.nq) if margins is None else margins
         inequalities = (
-            box_bounds(self.model.lower, self.model.upper) if request.enforce_joint_limits else []
+            box_bounds(self.model.lower + margins, self.model.upper - margins)
+            if request.enforce_joint_limits
+            else []
         )
         return VariationalProblem(
             0.0,
@@ -117,38 +171,124 @@ class Planner:
             inequalities,
         )
 
-    def project(self, q: NDArray, surface: Plane | Sphere) -> NDArray:
-        """The nearest configuration on ``surface`` inside the joint limits."""
+    def project(self, q: NDArray, surface: Plane | Sphere, start: NDArray | None = None) -> NDArray:
+        """The nearest configuration on ``surface`` inside the joint limits (searched from
+        ``start``, default q)."""
         margin = self.settings.limit_margin
         return nearest_on_surface(
             SurfaceConstraint(self.kinematics, surface),
             q,
             self.model.lower + margin,
             self.model.upper - margin,
+            start=start,
         )
 
     def initial_guess(self, problem: VariationalProblem, surface: Plane | Sphere | None):
-        """Straight joint-space knots, each moved to the nearest on-surface configuration."""
+        """Straight joint-space knots, each moved to the nearest on-surface configuration.
+
+        Where the projection from a knot itself fails, it is started from the previous
+        knot's projection instead (continuation along the line).
+        """
         line = linear_guess(problem)
         if surface is None:
             return line
-        return lambda t: np.array([self.project(q, surface) for q in line(t)])
 
-    def solve(self, request: PlanRequest) -> Solution:
-        """Newton's method on P2.6 from the straight-line guess, else by continuation."""
-        problem = self.problem(request)
-        guess = self.initial_guess(problem, request.surface)
-        try:
-            return solve(problem, request.partitions, self.settings.newton, guess)
-        except ConvergenceError as direct:
+        def guess(t: NDArray) -> NDArray:
+            knots, previous = [], problem.y0
+            for q in line(t):
+                try:
+                    previous = self.project(q, surface)
+                except ProjectionError:
+                    previous = self.project(q, surface, start=previous)
+                knots.append(previous)
+            return np.array(knots)
+
+        return guess
+
+    def lifted_guess(self, problem: VariationalProblem, surface: Plane | Sphere):
+        """The surface path from the start tip to the goal tip lifted on the start's branch.
+
+        Geodesic on a sphere, straight on a plane, at the straight line's pace; the lift is
+        the configuration closest to the straight joint line (:mod:`wam_planner.lifting`).
+        It may end on another branch than the goal's (the last interval then jumps, which
+        Newton's iterations remove). Raises :class:`~wam_planner.lifting.LiftError` if the
+        continuation stalls.
+        """
+        line = linear_guess(problem)
+        duration = problem.tn - problem.t0
+        tips = self.kinematics.position(np.vstack([problem.y0, problem.yn]))
+
+        def target(t: NDArray):
+            s = ((t - problem.t0) / duration)[:, None]
+            if isinstance(surface, Sphere):
+                u = (tips - surface.center) / surface.radius
+                angle = float(np.arccos(np.clip(u[0] @ u[1], -1.0, 1.0)))
+                if angle < 1e-9:
+                    return np.broadcast_to(tips[0], (t.size, 3)), *2 * (np.zeros((t.size, 3)),)
+                # slerp and its derivatives in s
+                a, b = np.sin((1 - s) * angle), np.sin(s * angle)
+                da, db = -angle * np.cos((1 - s) * angle), angle * np.cos(s * angle)
+                scale = surface.radius / np.sin(angle)
+                p = surface.center + scale * (a * u[0] + b * u[1])
+                pd = scale * (da * u[0] + db * u[1]) / duration
+                pdd = -(angle**2) * (p - surface.center) / duration**2
+                return p, pd, pdd
+            rate = (tips[1] - tips[0]) / duration
+            return (
+                tips[0] + s * (tips[1] - tips[0]),
+                np.broadcast_to(rate, (t.size, 3)),
+                (np.zeros((t.size, 3))),
+            )
+
+        def reference(t: NDArray):
+            rate = (problem.yn - problem.y0) / duration
+            return (
+                line(t),
+                np.broadcast_to(rate, (t.size, rate.size)),
+                np.zeros((t.size, rate.size)),
+            )
+
+        times = np.linspace(problem.t0, problem.tn, self.settings.lift_points + 1)
+        path = continuation(self.kinematics, target, reference, times, problem.y0)
+        inside = self.settings.limit_margin
+        knots = np.clip(path.positions, self.model.lower + inside, self.model.upper - inside)
+        return interp1d(times, knots, axis=0)
+
+    def _guesses(self, request: PlanRequest, problem: VariationalProblem):
+        """The initial curves of the module docstring, as (name, callable or None)."""
+        if request.initial_knots is not None:
+            yield "warm start", interp1d(request.initial_times, request.initial_knots, axis=0)
+        yield "straight line", self.initial_guess(problem, request.surface)
+        if request.surface is not None:
             try:
-                return self._continuation(request, guess)
-            except ConvergenceError as error:
-                raise ConvergenceError(
-                    f"{direct}; continuation in the weights also failed: {error}"
-                ) from error
+                yield "lifted surface path", self.lifted_guess(problem, request.surface)
+            except LiftError:
+                return
 
-    def _continuation(self, request: PlanRequest, guess) -> Solution:
+    def solve(self, request: PlanRequest, margins: NDArray | None = None) -> Solution:
+        """Newton's method on P2.6 from each initial curve, then by continuation from each.
+
+        Raises :class:`ConvergenceError` (with the best residual) when all fail.
+        """
+        problem = self.problem(request, margins)
+        guesses, errors, best = [], [], np.inf
+        for name, guess in self._guesses(request, problem):
+            try:
+                return solve(problem, request.partitions, self.settings.newton, guess)
+            except (ConvergenceError, InfeasibleGuessError, ProjectionError) as err:
+                best = min(best, getattr(err, "residual", np.inf))
+                errors.append(f"{name}: {err}")
+                if not isinstance(err, ProjectionError):
+                    guesses.append(guess)
+        for guess in guesses:
+            try:
+                return self._continuation(request, guess, margins)
+            except (ConvergenceError, InfeasibleGuessError) as err:
+                best = min(best, getattr(err, "residual", np.inf))
+                errors.append(f"continuation in the weights: {err}")
+        raise ConvergenceError("; ".join(errors) or "no initial curve", best)
+
+    def _continuation(self, request: PlanRequest, guess, margins: NDArray | None) -> Solution:
         """Solve with the scaled weights of each stage, warm-starting the next from its knots."""
         w = request.weights
         for alignment, joint in (*self.settings.continuation, (1.0, 1.0)):
@@ -158,60 +298,146 @@ class Planner:
                 joint_speed=joint * w.joint_speed,
                 joint_acceleration=joint * w.joint_acceleration,
             )
-            problem = self.problem(replace(request, weights=weights))
+            problem = self.problem(replace(request, weights=weights), margins)
             solution = solve(problem, request.partitions, self.settings.newton, guess)
             guess = interp1d(solution.times, solution.knots, axis=0)
         return solution
 
     def plan(self, request: PlanRequest) -> Plan:
-        """Solve P2.6, sample A2.3 and, if needed, stretch time to meet the velocity limits.
+        """Solve P2.6, sample A2.3 inside the joint limits, stretch time, check the samples.
 
-        The stretch factor s (§2.4.1) is raised until the samples at the request's period of
-        the stretched trajectory respect the limits (a finer sampling can reveal a higher
-        peak than the first one).
+        Raises :class:`PlanningError` with the failed stage.
         """
         started = time.perf_counter()
-        solution = self.solve(request)
-        solve_time = time.perf_counter() - started
+        margins = np.zeros(self.model.nq)
+        for _ in range(self.settings.limit_refinement_rounds + 1):
+            try:
+                solution = self.solve(request, margins)
+            except ConvergenceError as err:
+                raise PlanningError("newton", str(err), err.residual) from None
+            except (ConstraintViolationError, ProjectionError) as err:
+                raise PlanningError("projection", str(err)) from None
+            solve_time = time.perf_counter() - started
+            request, solution, interpolant, samples = self._interpolate(request, solution, margins)
+            excess = np.max(
+                np.maximum(
+                    self.model.lower - samples.positions, samples.positions - self.model.upper
+                ),
+                axis=0,
+            )
+            if not request.enforce_joint_limits or np.all(excess + margins <= margins):
+                break
+            margins = np.where(
+                excess > 0.0, margins + excess + self.settings.limit_refinement_margin, margins
+            )
+            request = self._warm(request, solution, margins)
+        plan = self._time_scaled(request, solution, interpolant, samples, solve_time)
+        self._check(request, plan.samples)
+        return plan
+
+    def _interpolate(self, request: PlanRequest, solution: Solution, margins: NDArray):
+        """A2.3 samples; where they fail, A2.2 continues: n doubled, warm-started (§2.4:
+        A2.3 assumes enough knots). Returns the request, solution, interpolant, samples."""
+        while True:
+            try:
+                interpolant = Interpolant(
+                    self.kinematics,
+                    request.surface,
+                    solution.times,
+                    solution.knots,
+                    request.start_velocity,
+                    request.goal_velocity,
+                )
+                samples = interpolant.sample(self._times(request, request.duration))
+                return request, solution, interpolant, samples
+            except InterpolationError as err:
+                if 2 * request.partitions > self.settings.max_partitions:
+                    raise PlanningError(
+                        "interpolation", f"{err} (n={request.partitions})", solution.residual
+                    ) from None
+            request = self._warm(
+                replace(request, partitions=2 * request.partitions), solution, margins
+            )
+            try:
+                solution = self.solve(request, margins)
+            except ConvergenceError as err:
+                raise PlanningError("newton", str(err), err.residual) from None
+
+    def _warm(self, request: PlanRequest, solution: Solution, margins: NDArray) -> PlanRequest:
+        """The request warm-started from ``solution``'s knots moved inside the tighter limits."""
+        inside = 1e-6
+        knots = np.clip(
+            solution.knots, self.model.lower + margins + inside, self.model.upper - margins - inside
+        )
+        knots[[0, -1]] = solution.knots[[0, -1]]
+        return replace(request, initial_times=solution.times, initial_knots=knots)
+
+    def _time_scaled(self, request, solution, interpolant, samples, solve_time) -> Plan:
+        """Stretch time by s (§2.4.1) until the samples at the request's period respect the
+        velocity limits (a finer sampling can reveal a higher peak than the first one)."""
         limits = self.settings.velocity_limit_fraction * self.model.velocity_limit
         scale = 1.0
-        samples = self._sample(request, solution, request.duration)
         excess = velocity_scale(samples.velocities, limits)
         for _ in range(self.settings.time_scaling_rounds):
             if excess <= 1.0:
                 return Plan(solution, samples, scale, solve_time)
             if np.any(request.start_velocity) or np.any(request.goal_velocity):
-                raise VelocityLimitError(
+                raise PlanningError(
+                    "time scaling",
                     f"joint velocities exceed the limits by a factor {excess:.3g}; time "
                     "scaling would change the non-zero start/goal velocities: lengthen the "
-                    "duration"
+                    "duration",
+                    solution.residual,
                 )
             scale *= excess * (1.0 + self.settings.time_scaling_margin)
-            scaled = self._sample(request, solution, scale * request.duration)
+            t = self._times(request, scale * request.duration)
+            try:
+                scaled = interpolant.sample(t * request.duration / (scale * request.duration))
+            except InterpolationError as err:
+                raise PlanningError("interpolation", str(err), solution.residual) from None
             times, qd, qdd = scale_time(
                 scaled.times, scaled.velocities, scaled.accelerations, scale
             )
             samples = scaled._replace(times=times, velocities=qd, accelerations=qdd)
             excess = velocity_scale(qd, limits)
-        raise VelocityLimitError(
+        if excess <= 1.0:
+            return Plan(solution, samples, scale, solve_time)
+        raise PlanningError(
+            "time scaling",
             f"time scaling by {scale:.4g} still leaves the joint velocities {excess:.4g} times "
-            "over the limits"
+            "over the limits",
+            solution.residual,
         )
 
-    def _sample(self, request: PlanRequest, solution: Solution, duration: float) -> Samples:
-        """A2.3 samples at the request's period over ``duration``, in the solution's time."""
+    def _check(self, request: PlanRequest, samples: Samples) -> None:
+        expected = Expected(
+            request.start,
+            request.goal,
+            request.start_velocity,
+            request.goal_velocity,
+            self.model.lower,
+            self.model.upper,
+            self.settings.velocity_limit_fraction * self.model.velocity_limit,
+        )
+        try:
+            check(
+                self.kinematics,
+                request.surface,
+                samples.times,
+                samples.positions,
+                samples.velocities,
+                samples.accelerations,
+                expected,
+                self.settings.usability,
+            )
+        except UnusablePlanError as err:
+            raise PlanningError("check", str(err), 0.0) from None
+
+    @staticmethod
+    def _times(request: PlanRequest, duration: float) -> NDArray:
+        """Sample times at the request's period over ``duration``, the last one at its end."""
         count = int(np.floor(duration / request.sample_period + 1e-9)) + 1
         t = np.minimum(np.arange(count) * request.sample_period, duration)
         if t[-1] < duration:
             t = np.append(t, duration)
-        return interpolate(
-            self.kinematics,
-            request.surface,
-            solution.times,
-            solution.knots,
-            request.start_velocity,
-            request.goal_velocity,
-            t * request.duration / duration,
-            self.settings.interpolation_tolerance,
-            self.settings.interpolation_iterations,
-        )
+        return t

@@ -23,8 +23,12 @@ def nearest_on_surface(
     lower: NDArray,
     upper: NDArray,
     tolerance: float = 1e-10,
+    start: NDArray | None = None,
 ) -> NDArray:
-    """The joint configuration within [lower, upper] closest to ``q`` with |C| ≤ tolerance."""
+    """The joint configuration within [lower, upper] closest to ``q`` with |C| ≤ tolerance.
+
+    The search starts at ``start`` (default: q clipped to the limits).
+    """
     q = np.asarray(q, dtype=float)
 
     def value(x: NDArray) -> float:
@@ -35,7 +39,7 @@ def nearest_on_surface(
 
     result = scipy.optimize.minimize(
         lambda x: (0.5 * float((x - q) @ (x - q)), x - q),
-        np.clip(q, lower, upper),
+        np.clip(q if start is None else start, lower, upper),
         jac=True,
         method="SLSQP",
         bounds=list(zip(lower, upper, strict=True)),
