@@ -27,8 +27,11 @@ def gravity_wrench(sim: Simulator, q: np.ndarray) -> np.ndarray:
     return np.concatenate([M_PROBE * Eg, np.cross(M_COM, Eg)])
 
 
+ZERO_OFFSETS = SimulatorConfig(encoder_offsets=(0, 0, 0, 0))  # counters zeroed at q = 0
+
+
 def test_encoder_counts_round_trip_within_one_count_and_unwrap():
-    sim, rng = Simulator(), np.random.default_rng(3)
+    sim, rng = Simulator(ZERO_OFFSETS), np.random.default_rng(3)
     t = sim.transmission
     previous = t.unwrap_counts(sim.counts, np.zeros(4, dtype=np.int64))
     for _ in range(200):
@@ -42,7 +45,7 @@ def test_encoder_counts_round_trip_within_one_count_and_unwrap():
 
 
 def test_counter_wrap_across_zero_is_continuous():
-    sim = Simulator()
+    sim = Simulator(ZERO_OFFSETS)
     t = sim.transmission
     sim.reset([1e-4, 1e-4, 1e-4, 1e-4])
     before = t.unwrap_counts(sim.counts, np.zeros(4, dtype=np.int64))

@@ -130,8 +130,6 @@ def make_environment(
     surfaces = tuple(
         _surface(p, n, i) for i, (p, n) in enumerate(zip(points, normals, strict=True))
     )
-    if len(surfaces) == 2 and abs(float(surfaces[0].normal @ surfaces[1].normal)) > 0.99:
-        raise InputError("the two walls must not be parallel")
     spheres = payloads()["payloads"][payload]["contact_spheres"]
     radii = (0.0,) if env_type is EnvironmentType.PLANE else tuple(s["radius"] for s in spheres)
     return Environment(
@@ -140,14 +138,18 @@ def make_environment(
 
 
 def walls_through(centres: np.ndarray, radius: float, opening: np.ndarray) -> list[Surface]:
-    """Two perpendicular walls (a V groove, Fig. 4.12) touching spheres at ``centres`` (2x3).
+    """Two perpendicular walls (the "V-shape" of Fig. 4.12) touching spheres at ``centres``.
 
-    The wall normals lie in the plane of the beam direction ``u`` and the unit ``opening``
-    direction ``w`` (perpendicular to ``u``): ``n₁ ∝ w − u`` and ``n₂ ∝ w + u``, so pushing the
-    dumbbell along ``−w`` presses both spheres on their walls.
+    ``centres`` (2×3) are the sphere centres, ``opening`` the unit direction in which the V
+    opens (perpendicular to the beam direction ``u = (c₁ − c₂)/|c₁ − c₂|``). The wall normals
+    lie in the plane of ``u`` and ``w = opening``: ``n₁ = (w − u)/√2`` and ``n₂ = (w + u)/√2``
+    (perpendicular, each at 45° to the beam), so pushing the dumbbell along ``−w`` presses
+    both spheres on their walls. With ``u`` and ``w`` horizontal the walls are vertical.
     """
     u = centres[0] - centres[1]
     u /= np.linalg.norm(u)
+    if abs(float(u @ opening)) > 1e-9:
+        raise InputError("the V's opening direction must be perpendicular to the beam")
     normals = ((opening - u) / np.sqrt(2.0), (opening + u) / np.sqrt(2.0))
     return [Surface(c - radius * n, n) for c, n in zip(centres, normals, strict=True)]
 
@@ -220,6 +222,16 @@ class ContactKinematics:
         np.dot(self._normal_rows, self._jacobians, out=self.rows)
         np.dot(self.rows, v, out=self.gap_rate)
         np.dot(self._point_map, self._points, out=self.state[m:])
+
+    def gaps_at(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
+        """Gaps ``φ`` (m) at ``q`` by forward kinematics only (cheaper than :meth:`evaluate`;
+        leaves :attr:`gap` and :attr:`centres` unchanged)."""
+        model = self.model
+        pin.forwardKinematics(model, data, q)
+        centres = np.array(
+            [pin.updateFramePlacement(model, data, f).translation for f in self.frame_ids]
+        ).reshape(-1, 3)
+        return np.einsum("ij,ij->i", self.normals, centres) - self.offsets
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting

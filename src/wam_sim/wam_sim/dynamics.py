@@ -3,26 +3,36 @@
 Free motion: ``H(q) q̈ + C(q, q̇) q̇ + g(q) = τ`` (Eq. 4.2.8 of ``wam_description.model``),
 solved by Pinocchio's ABA (drive-train armature included).
 
-Rigid frictionless contacts (Eqs. 4.2.18–4.2.19): the active contacts' rows ``N_jᵀ`` and drifts
-``Ṅ_jᵀ q̇`` (``wam_sim.contact``) constrain ``N_jᵀ q̈ + Ṅ_jᵀ q̇ = −2ω φ̇ − ω² φ`` (Baumgarte drift
-stabilisation of the gap ``φ`` at natural frequency ``ω``, critically damped), and
+Rigid frictionless contacts (Eqs. 4.2.18–4.2.19): the contacts *in contact* (the active set,
+below) with rows ``N_jᵀ`` and drifts ``Ṅ_jᵀ q̇`` (``wam_sim.contact``) constrain
+``N_jᵀ q̈ + Ṅ_jᵀ q̇ = −2ω φ̇ − ω² φ`` (Baumgarte drift stabilisation of the gap ``φ`` at natural
+frequency ``ω``, critically damped), and
 
     λ = −(N_jᵀ H⁻¹ N_j)⁻¹ (N_jᵀ H⁻¹ (τ − C) + Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ),
     q̈ = H⁻¹ (τ − C + N_j λ),
 
 which is Eq. 4.2.19 with ``α' = −λ`` and the stabilisation added to the drift. Contacts are
-unilateral: among the contacts touching (``φ ≤`` a small tolerance) the active set
-solves the linear complementarity problem ``λ ≥ 0``, ``φ̈* ≥ 0``, ``λᵀ φ̈* = 0`` (``φ̈*`` the
-stabilised gap acceleration ``φ̈ + 2ω φ̇ + ω² φ``), in closed form (at most two contacts).
-A contact that touches while approaching gets a plastic impact: the velocity jump
-``H⁻¹ N_j Λ`` with ``Λ ≥ 0`` that stops it (same complementarity problem on velocities).
+unilateral: the active set solves the linear complementarity problem ``λ ≥ 0``, ``φ̈* ≥ 0``,
+``λᵀ φ̈* = 0`` (``φ̈*`` the stabilised gap acceleration ``φ̈ + 2ω φ̇ + ω² φ``), in closed form
+(at most two contacts).
+
+Active set (event-driven time stepping): a contact enters the set only at ``φ ≤ 0`` (so no
+surface pushes a probe that is above it), stays while ``φ ≤`` :data:`HOLD_TOLERANCE` (the
+numerical zero of the stabilised constraint) and leaves when it separates. Within a sub-step
+the set is fixed. When a free contact's gap turns negative during a sub-step, the instant of
+contact is located (Illinois regula falsi on the gap, to :data:`IMPACT_TOLERANCE`), the impact
+is applied there and the rest of the sub-step is integrated with the contact active.
+
+Impacts (Newton's law with restitution coefficient ``e``, ``0`` plastic by default): the
+velocity jump ``H⁻¹ N_j Λ`` with impulses ``Λ ≥ 0`` such that ``N_jᵀ q̇⁺ + e N_jᵀ q̇⁻ ≥ 0``,
+complementary to ``Λ`` (same closed-form LCP, on velocities); impacts slower than
+:data:`RESTITUTION_SPEED` are plastic.
 
 Compliant contacts: ``λ = max(0, −k φ − c φ̇)`` while ``φ < 0`` (a spring–damper normal force).
 
-Integration: classical RK4 over the control period with ``substeps`` sub-steps, the drive
-torque held over the period (zero-order hold, like the card's DAC), joint friction and the
-joint stops (``wam_sim.joint_stops``) evaluated at each stage, and impacts applied at the start
-of a sub-step (so a state at the end of a period is the one just before any impact it carries).
+Integration: classical RK4 over the control period with sub-steps, the drive torque held over
+the period (zero-order hold, like the card's DAC), joint friction and the joint stops
+(``wam_sim.joint_stops``) evaluated at each stage.
 """
 
 from __future__ import annotations
@@ -36,9 +46,13 @@ from wam_sim.actuators import JointFriction
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
 from wam_sim.joint_stops import JointStops
 
-TOUCH_TOLERANCE = 1e-5  # m: a contact closer than this (and not separating) may carry force
-SEPARATION_RATE = 1e-6  # m/s: a touching contact closing faster than this has an impact
+HOLD_TOLERANCE = 1e-9  # m: a contact in contact stays so while its gap is below this
+IMPACT_TOLERANCE = 1e-10  # m: an impact is located where the gap is in [−this, 0]
+IMPACT_ITERATIONS = 60
+SEPARATION_RATE = 1e-6  # m/s: a contact in contact closing faster than this has an impact
+RESTITUTION_SPEED = 1e-3  # m/s: slower impacts are plastic (no Zeno chain of tiny bounces)
 COMPLEMENTARITY_TOLERANCE = 1e-9
+SINGULAR_DETERMINANT = 1e-12  # relative: two contact rows this close to dependent
 
 
 def model_with_gravity(model: pin.Model, gravity_on: bool) -> pin.Model:
@@ -53,8 +67,9 @@ def solve_unilateral(A: np.ndarray, c: np.ndarray) -> np.ndarray:
     """``λ ≥ 0`` with ``w = A λ + c ≥ 0`` and ``λᵀ w = 0`` for one or two contacts.
 
     The linear complementarity problem of unilateral frictionless contacts (``A`` positive
-    definite), solved in closed form by trying the active sets {both}, {first}, {second},
-    {none}: for a positive definite ``A`` exactly one is consistent.
+    semi-definite), solved in closed form by trying the active sets {both}, {first},
+    {second}, {none}: for a positive definite ``A`` exactly one is consistent. With
+    (nearly) dependent rows the both-active set is skipped: one contact then carries the load.
     """
     if len(c) == 1:
         return np.array([max(-c[0] / A[0, 0], 0.0)])
@@ -62,9 +77,10 @@ def solve_unilateral(A: np.ndarray, c: np.ndarray) -> np.ndarray:
     c0, c1 = float(c[0]), float(c[1])
     tol = COMPLEMENTARITY_TOLERANCE
     det = a * d - b * b
-    l0, l1 = (b * c1 - d * c0) / det, (b * c0 - a * c1) / det
-    if l0 >= -tol and l1 >= -tol:
-        return np.array([max(l0, 0.0), max(l1, 0.0)])
+    if det > SINGULAR_DETERMINANT * a * d:
+        l0, l1 = (b * c1 - d * c0) / det, (b * c0 - a * c1) / det
+        if l0 >= -tol and l1 >= -tol:
+            return np.array([max(l0, 0.0), max(l1, 0.0)])
     if -c0 / a >= 0.0 and c1 - b * c0 / a >= -tol * (1.0 + abs(c1)):
         return np.array([-c0 / a, 0.0])
     if -c1 / d >= 0.0 and c0 - b * c1 / d >= -tol * (1.0 + abs(c0)):
@@ -72,26 +88,66 @@ def solve_unilateral(A: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.zeros(2)
 
 
+@dataclass(frozen=True)
+class Impact:
+    """One impact within a cycle: when (s after the cycle's start), where and how hard."""
+
+    time: float  # s after t_k
+    positions: np.ndarray
+    velocities_before: np.ndarray
+    velocities_after: np.ndarray
+    impulses: np.ndarray  # Λ of every contact of the environment, N·s
+
+
 class ContactDynamics:
     """Joint accelerations and contact forces for given joint torques (Eqs. 4.2.18–4.2.19).
 
     After each :meth:`acceleration`, :attr:`forces` holds the normal force ``λ`` (N) of every
-    contact of the environment (zero when not in contact).
+    contact of the environment (zero when not in contact). :attr:`in_contact` is the rigid
+    active set (one flag per contact).
     """
 
     def __init__(self, model: pin.Model, baumgarte_frequency: float) -> None:
         self.model = model
         self.data = model.createData()
         self.omega = float(baumgarte_frequency)
-        self.approaching = False
+        self.restitution = 0.0
         self.set_environment(Environment())
 
     def set_environment(self, environment: Environment) -> None:
         self.environment = environment
         self.contacts = ContactKinematics(self.model, environment)
         self.forces = np.zeros(environment.count)
+        self.in_contact = np.zeros(environment.count, dtype=bool)
+        self._active: list[int] = []
         w, identity = self.omega, np.eye(environment.count)
         self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
+
+    @property
+    def rigid(self) -> bool:
+        return self.environment.count > 0 and self.environment.kind is ContactKind.RIGID
+
+    def set_active(self, in_contact: np.ndarray) -> None:
+        """Fix the rigid active set (for the stages of a sub-step)."""
+        self.in_contact[:] = in_contact
+        self._active = np.flatnonzero(self.in_contact).tolist()
+
+    def update_active_set(self, q: np.ndarray) -> None:
+        """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``."""
+        gap = self.contacts.gaps_at(self.data, q)
+        self.set_active((gap <= 0.0) | (self.in_contact & (gap <= HOLD_TOLERANCE)))
+
+    def free_gap(self, q: np.ndarray) -> float:
+        """Smallest gap at ``q`` of the contacts not in contact (``inf`` if none)."""
+        free = ~self.in_contact
+        if not free.any():
+            return np.inf
+        return float(self.contacts.gaps_at(self.data, q)[free].min())
+
+    def approaching(self) -> bool:
+        """Whether a contact in the active set closes (as last evaluated): needs an impact."""
+        rate = self.contacts.gap_rate
+        return any(rate[i] < -SEPARATION_RATE for i in self._active)
 
     def stabilised_drift(self) -> np.ndarray:
         """``Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ`` of the contacts last evaluated."""
@@ -109,48 +165,44 @@ class ContactDynamics:
         return a_free + HinvG @ lam, lam
 
     def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        """q̈ with unilateral contacts (rigid: complementarity; compliant: spring–damper).
-
-        Also sets :attr:`approaching`: a rigid contact touches while closing (needs
-        :meth:`impact` before this acceleration is meaningful).
-        """
-        self.approaching = False
+        """q̈ with unilateral contacts (rigid: complementarity on the active set; compliant:
+        spring–damper)."""
         if self.environment.count == 0:
+            return pin.aba(self.model, self.data, q, v, tau).copy()
+        if self.environment.kind is ContactKind.COMPLIANT:
+            self.contacts.evaluate(self.data, q, v)
+            return self._compliant_acceleration(q, v, tau)
+        active = self._active
+        if not active:
+            self.forces[:] = 0.0
             return pin.aba(self.model, self.data, q, v, tau).copy()
         contacts = self.contacts
         contacts.evaluate(self.data, q, v)
-        if self.environment.kind is ContactKind.COMPLIANT:
-            return self._compliant_acceleration(q, v, tau)
-        gap, rate = contacts.gap.tolist(), contacts.gap_rate.tolist()
-        touching = [i for i, g in enumerate(gap) if g <= TOUCH_TOLERANCE]
-        self.approaching = any(rate[i] < -SEPARATION_RATE for i in touching)
-        if not touching:
-            self.forces[:] = 0.0
-            return pin.aba(self.model, self.data, q, v, tau).copy()
         rows, drift = contacts.rows, self.stabilised_drift()
-        if len(touching) < len(gap):
-            rows, drift = rows[touching], drift[touching]
-        # Usually every touching contact pushes: then the bilateral KKT solution (Pinocchio's
+        if len(active) < len(self.forces):
+            rows, drift = rows[active], drift[active]
+        # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
-        # Otherwise solve the LCP.
-        a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
-        lam = self.data.lambda_c.tolist()
-        if all(f >= 0.0 for f in lam):
-            self._store_forces(touching, lam)
-            return a.copy()
+        # Otherwise (or with dependent rows) solve the LCP.
+        if len(active) == 1 or np.linalg.matrix_rank(rows) == len(active):
+            a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
+            lam = self.data.lambda_c.tolist()
+            if all(f >= 0.0 for f in lam):
+                self._store_forces(active, lam)
+                return a.copy()
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
         lam = solve_unilateral(rows @ HinvG, rows @ a_free + drift)
-        self._store_forces(touching, lam)
+        self._store_forces(active, lam)
         return a_free + HinvG @ lam
 
-    def _store_forces(self, touching: list[int], lam: list[float] | np.ndarray) -> None:
-        """:attr:`forces` ← ``λ`` on the touching contacts, zero on the others."""
-        if len(touching) == len(self.forces):
+    def _store_forces(self, active: list[int], lam: list[float] | np.ndarray) -> None:
+        """:attr:`forces` ← ``λ`` on the active contacts, zero on the others."""
+        if len(active) == len(self.forces):
             self.forces[:] = lam
         else:
             self.forces[:] = 0.0
-            self.forces[touching] = lam
+            self.forces[active] = lam
 
     def _compliant_acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         env, c = self.environment, self.contacts
@@ -158,15 +210,28 @@ class ContactDynamics:
         self.forces[:] = np.where(c.gap < 0.0, np.maximum(push, 0.0), 0.0)
         return pin.aba(self.model, self.data, q, v, tau + c.rows.T @ self.forces).copy()
 
-    def impact(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Velocity after the plastic impact of the rigid contacts touching at ``q``.
+    def impact(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(q̇⁺, Λ)``: velocity after the impact of the active contacts at ``q``, and the
+        impulses of every contact (N·s; zero off the active set).
 
-        Uses the contacts as evaluated by the last :meth:`acceleration` at ``(q, v)``.
+        Uses the contacts as evaluated last at ``(q, q̇)``.
         """
-        touching = np.flatnonzero(self.contacts.gap <= TOUCH_TOLERANCE)
-        rows = self.contacts.rows[touching]
+        active = self._active
+        rows = self.contacts.rows[active]
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
-        return v + HinvG @ solve_unilateral(rows @ HinvG, rows @ v)
+        closing = rows @ v
+        bounce = np.where(closing < -RESTITUTION_SPEED, 1.0 + self.restitution, 1.0)
+        impulse = solve_unilateral(rows @ HinvG, bounce * closing)
+        impulses = np.zeros(len(self.forces))
+        impulses[active] = impulse
+        return v + HinvG @ impulse, impulses
+
+    def effective_masses(self, q: np.ndarray) -> np.ndarray:
+        """``1 / (N_jᵀ H⁻¹ N_j)`` of each contact at ``q`` (kg): the mass a surface feels."""
+        self.contacts.evaluate(self.data, q, np.zeros_like(q))
+        rows = self.contacts.rows
+        Hinv = pin.computeMinverse(self.model, self.data, q)
+        return 1.0 / np.einsum("ij,jk,ik->i", rows, Hinv, rows)
 
 
 @dataclass(frozen=True)
@@ -178,8 +243,21 @@ class Sample:
     centres: np.ndarray
 
 
+@dataclass(frozen=True)
+class Step:
+    """One control period integrated: end state, samples at both ends, the impacts within."""
+
+    positions: np.ndarray
+    velocities: np.ndarray
+    start_velocities: np.ndarray  # q̇ at t_k⁺ (after an impact at t_k itself)
+    start: Sample
+    end: Sample
+    impacts: tuple[Impact, ...]
+
+
 class Integrator:
-    """RK4 over one control period with sub-steps; drive torque held, friction per stage."""
+    """RK4 over one control period with sub-steps; drive torque held, friction per stage,
+    rigid impacts located within the sub-step."""
 
     def __init__(
         self,
@@ -209,36 +287,95 @@ class Integrator:
     def sample(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Sample:
         """Accelerations and contact forces at ``(q, q̇)`` under joint torque ``tau``."""
         a = self.derivative(q, v, tau)
-        return Sample(a, self.dynamics.forces.copy(), self.dynamics.contacts.centres.copy())
+        return self._last_sample(a)
 
     def _last_sample(self, a: np.ndarray) -> Sample:
         return Sample(a, self.dynamics.forces.copy(), self.dynamics.contacts.centres.copy())
 
-    def step(
-        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, Sample, Sample]:
+    def _rk4(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, a1: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One RK4 step of length ``h`` from ``(q, q̇)`` with first stage ``a1``; also
+        returns the last stage's acceleration."""
+        half, sixth = 0.5 * h, h / 6.0
+        v2 = v + half * a1
+        a2 = self.derivative(q + half * v, v2, tau)
+        v3 = v + half * a2
+        a3 = self.derivative(q + half * v2, v3, tau)
+        v4 = v + h * a3
+        a4 = self.derivative(q + h * v3, v4, tau)
+        return q + sixth * (v + 2.0 * (v2 + v3) + v4), v + sixth * (a1 + 2.0 * (a2 + a3) + a4), a4
+
+    def _locate_impact(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, a1: np.ndarray, h: float
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """First instant ``s ∈ (0, h]`` at which a free contact's gap reaches ``[−tol, 0]``
+        (Illinois regula falsi on the RK4 sub-step of length ``s``), and the state there."""
+        lo, hi, g_lo, g_hi = 0.0, h, self.dynamics.free_gap(q), None
+        q_hi, v_hi, _ = self._rk4(q, v, tau, h, a1)
+        g_hi = self.dynamics.free_gap(q_hi)
+        side = 0
+        for _ in range(IMPACT_ITERATIONS):
+            if -IMPACT_TOLERANCE <= g_hi <= 0.0:
+                break
+            s = hi - g_hi * (hi - lo) / (g_hi - g_lo)
+            if not lo < s < hi:
+                s = 0.5 * (lo + hi)
+            q_s, v_s, _ = self._rk4(q, v, tau, s, a1)
+            g_s = self.dynamics.free_gap(q_s)
+            if g_s <= 0.0:
+                hi, g_hi, q_hi, v_hi = s, g_s, q_s, v_s
+                g_lo = 0.5 * g_lo if side == -1 else g_lo
+                side = -1
+            else:
+                lo, g_lo = s, g_s
+                g_hi = 0.5 * g_hi if side == 1 else g_hi
+                side = 1
+        else:
+            raise FloatingPointError("impact not located: the gap did not converge")
+        return hi, q_hi, v_hi
+
+    def _first_stage(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, time: float, impacts: list[Impact]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(q̇, q̈)`` at the start of a sub-step: the active set updated at ``q`` and, if a
+        contact in contact closes, the impact applied (and recorded) first."""
+        dyn = self.dynamics
+        if dyn.rigid:
+            dyn.update_active_set(q)
+        a = self.derivative(q, v, tau)
+        if dyn.rigid and dyn.approaching():
+            v_after, impulses = dyn.impact(q, v)
+            impacts.append(Impact(time, q, v, v_after, impulses))
+            v, a = v_after, self.derivative(q, v_after, tau)
+        return v, a
+
+    def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Step:
         """Integrate one period from ``(q, q̇)`` with torque ``tau``.
 
-        Returns ``(q, q̇)`` at the end of the period, the exact :class:`Sample` at its start
+        Returns the state at the end of the period, the exact :class:`Sample` at its start
         and the one of the last RK4 stage, which stands for the end of the period (the stage
-        state is within O(h²) of it; re-evaluating there would cost a fifth dynamics solve).
+        state is within O(h²) of it; re-evaluating there would cost a fifth dynamics solve),
+        and the impacts located within the period.
         """
-        h = self.period / self.substeps
-        half, sixth = 0.5 * h, h / 6.0
-        start = None
-        for _ in range(self.substeps):
-            a1 = self.derivative(q, v, tau)
-            if self.dynamics.approaching:
-                v = self.dynamics.impact(q, v)
-                a1 = self.derivative(q, v, tau)
+        h_nominal = self.period / self.substeps
+        rigid = self.dynamics.rigid
+        impacts: list[Impact] = []
+        elapsed, start, start_v, a4 = 0.0, None, v, None
+        while self.period - elapsed > 1e-15 * self.period:
+            h = min(h_nominal, self.period - elapsed)
+            v, a1 = self._first_stage(q, v, tau, elapsed, impacts)
             if start is None:
-                start = self._last_sample(a1)
-            v2 = v + half * a1
-            a2 = self.derivative(q + half * v, v2, tau)
-            v3 = v + half * a2
-            a3 = self.derivative(q + half * v2, v3, tau)
-            v4 = v + h * a3
-            a4 = self.derivative(q + h * v3, v4, tau)
-            q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
-            v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-        return q, v, start, self._last_sample(a4)
+                start, start_v = self._last_sample(a1), v
+            q1, v1, a4 = self._rk4(q, v, tau, h, a1)
+            if rigid and self.dynamics.free_gap(q1) < -IMPACT_TOLERANCE:
+                h, q1, v1 = self._locate_impact(q, v, tau, a1, h)
+                a4 = None
+            q, v = q1, v1
+            elapsed += h
+        if a4 is None or (rigid and self.dynamics.free_gap(q) <= 0.0):
+            v, a = self._first_stage(q, v, tau, self.period, impacts)  # contact at t_{k+1}
+            end = self._last_sample(a)
+        else:
+            end = self._last_sample(a4)
+        return Step(q, v, start_v, start, end, tuple(impacts))

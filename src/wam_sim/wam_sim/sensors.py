@@ -12,8 +12,9 @@ reference, frame ``jr3_sensor``) exerts on it, in that frame. By Newton–Euler 
 with ``I`` the probe's spatial inertia (``payloads.yaml``: m = 0.200 kg and m·CoM =
 (0, 0, 0.00405) kg·m, Eqs. C.3.2–C.3.5), ``v, a`` its spatial velocity and acceleration, the
 gravity wrench of Eq. C.3.1 ``[m Eg; CoM × m Eg]`` (``E g`` gravity in sensor axes), and the
-contact forces ``λ n`` acting through the contact sphere centres. A constant bias and optional
-white noise are added.
+contact forces ``λ n`` acting through the contact sphere centres. An impact adds the impulsive
+wrench ``Λ_c − I Δv`` (contact impulses, probe momentum jump), which the reading shows as its
+mean over the sample period. A constant bias and optional white noise are added.
 """
 
 from __future__ import annotations
@@ -29,9 +30,11 @@ from wam_description.urdf import combine_parts
 LOCAL = pin.ReferenceFrame.LOCAL
 
 
-def encoder_counts(transmission: Transmission, q: np.ndarray) -> np.ndarray:
-    """Raw wrapped counter values of the four motors at joint angles ``q``."""
-    return transmission.encoder_counts(transmission.motor_positions(q))
+def encoder_counts(transmission: Transmission, q: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Raw wrapped counter values of the four motors at joint angles ``q``: the quantized
+    motor angle plus the power-up ``offsets`` (counts), modulo the counter width."""
+    absolute = transmission.encoder_counts(transmission.motor_positions(q))
+    return np.mod(absolute + offsets, 1 << transmission.counter_bits)
 
 
 def probe_inertia(payload: str) -> pin.Inertia:
@@ -46,7 +49,7 @@ class ForceSensor:
     def __init__(
         self,
         model: pin.Model,
-        payload: str,
+        probe: pin.Inertia,
         bias: np.ndarray,
         noise_std: np.ndarray,
         rng: np.random.Generator,
@@ -54,7 +57,7 @@ class ForceSensor:
         self.model = model
         self.data = model.createData()
         self.frame_id = model.getFrameId(names.SENSOR_FRAME)
-        self.inertia = probe_inertia(payload)
+        self.inertia = probe
         self._gravity = pin.Motion(model.gravity.linear, np.zeros(3))
         self.bias = np.asarray(bias, dtype=float)
         self.noise_std = np.asarray(noise_std, dtype=float)
@@ -79,6 +82,15 @@ class ForceSensor:
         if contact is not None:
             wrench += placement.actInv(contact)
         return wrench.vector
+
+    def impulse(self, q: np.ndarray, dv: np.ndarray, contact: pin.Force) -> np.ndarray:
+        """Impulsive wrench on the sensor of an impact at ``q`` with joint velocity jump ``dv``
+        and contact impulses ``contact`` (one wrench at the base origin, base axes)."""
+        model, data, frame = self.model, self.data, self.frame_id
+        jacobian = pin.computeFrameJacobian(model, data, q, frame, LOCAL)
+        placement = pin.updateFramePlacement(model, data, frame)
+        jump = pin.Motion(jacobian @ dv)
+        return (placement.actInv(contact) - self.inertia * jump).vector
 
     def reading(self, true_wrench: np.ndarray) -> np.ndarray:
         """Raw reading: true wrench + bias (+ white noise when :attr:`noise_on`)."""

@@ -4,7 +4,13 @@ Usable directly (tests, other packages' lockstep tests without ROS) and wrapped 
 ``sim_node``. Cycle ``k`` runs from ``t_k = k T`` to ``t_{k+1}``: :meth:`Simulator.step` takes
 the current command for cycle ``k``, integrates the period with the resulting joint torque held,
 and returns the ground truth of cycle ``k`` (state, joint torque, acceleration and contact
-forces at ``t_k``); the sensors then show the state at ``t_{k+1}``.
+forces at ``t_k⁺``, and the impulses of the impacts within the cycle); the sensors then show
+the state at ``t_{k+1}``. A reset restarts the cycle count and sim time at zero, so a run
+depends on nothing but the reset (configuration, seed) and the commands.
+
+Encoders count from a power-up offset (``encoder_offsets``, default random from the seed):
+the raw counts are ``(⌊θ_m / δ⌋ + offset) mod 2^bits``, so a driver must home (see the README).
+Compliant contacts pick their sub-steps (:func:`compliant_substeps`).
 """
 
 from __future__ import annotations
@@ -20,12 +26,46 @@ from wam_description.transmission import wam_transmission
 from wam_description.validation import finite_vector
 from wam_sim.actuators import Actuators, JointFriction, TorqueRipple
 from wam_sim.contact import ContactKind, ContactKinematics, Environment
-from wam_sim.dynamics import ContactDynamics, Integrator, Sample, model_with_gravity
+from wam_sim.dynamics import (
+    HOLD_TOLERANCE,
+    ContactDynamics,
+    Impact,
+    Integrator,
+    Sample,
+    model_with_gravity,
+)
 from wam_sim.joint_stops import JointStops
-from wam_sim.sensors import ForceSensor, encoder_counts
+from wam_sim.plant import ModelMismatch, perturbed_probe, plant_model
+from wam_sim.sensors import ForceSensor, encoder_counts, probe_inertia
 
 PROJECTION_TOLERANCE = 1e-12  # m
 PROJECTION_ITERATIONS = 50
+#: RK4 rule for compliant contacts: h·max(ω, c/m) ≤ this, ω = √(k/m) (RK4 is stable to 2.78)
+COMPLIANT_STEP_PRODUCT = 0.5
+COMPLIANT_MASS_MARGIN = 0.5  # m taken as this times the effective mass at set-up
+MAX_SUBSTEPS = 100
+
+
+def compliant_substeps(
+    period: float, stiffness: float, damping: float, effective_mass: float
+) -> int:
+    """Sub-steps per period so that RK4 resolves a compliant contact.
+
+    With ``m = COMPLIANT_MASS_MARGIN · m_eff`` (the effective mass may drop as the arm moves)
+    and ``ω = √(k/m)``, the sub-step ``h`` satisfies ``h · max(ω, c/m) ≤ 0.5``: the contact
+    oscillation is resolved with ≥ 12 sub-steps per period of it and the damper's pole well
+    inside RK4's stability region. Raises :class:`InputError` beyond :data:`MAX_SUBSTEPS`.
+    """
+    m = COMPLIANT_MASS_MARGIN * effective_mass
+    rate = max(math.sqrt(stiffness / m), damping / m)
+    needed = max(1, math.ceil(period * rate / COMPLIANT_STEP_PRODUCT))
+    if needed > MAX_SUBSTEPS:
+        raise InputError(
+            f"compliant contact k = {stiffness:g} N/m, c = {damping:g} N·s/m with effective "
+            f"mass {effective_mass:.3g} kg needs {needed} RK4 sub-steps per {period:g} s "
+            f"(at most {MAX_SUBSTEPS}): use a softer contact or the RIGID kind"
+        )
+    return needed
 
 
 @dataclass(frozen=True)
@@ -48,6 +88,9 @@ class SimulatorConfig:
     sensor_bias: tuple[float, ...] = (0.0,) * 6  # N, N·m
     sensor_noise_std: tuple[float, ...] = (0.0,) * 6  # N, N·m
     seed: int = 0
+    restitution: float = 0.0  # Newton's coefficient of the rigid impacts (0 plastic)
+    encoder_offsets: tuple[int, ...] | None = None  # counts at the zero angle; None: random
+    mismatch: ModelMismatch = field(default_factory=ModelMismatch)
 
 
 @dataclass(frozen=True)
@@ -73,6 +116,8 @@ class CycleTruth:
     contact_forces: np.ndarray  # normal force λ of each contact, N
     contact_points: np.ndarray  # sphere centres (tip), base frame, m
     contact_normals: np.ndarray
+    contact_impulses: np.ndarray  # Σ Λ of each contact over the cycle's impacts, N·s
+    impacts: tuple[Impact, ...]  # within [t_k, t_{k+1}]
 
 
 class Simulator:
@@ -82,9 +127,17 @@ class Simulator:
         self.config = config
         self.wam = shared_model(config.payload)
         self.transmission = wam_transmission()
-        self.model = model_with_gravity(self.wam.model, config.gravity)
+        if not (math.isfinite(config.restitution) and 0.0 <= config.restitution <= 1.0):
+            raise InputError(f"restitution must be in [0, 1], got {config.restitution}")
+        if config.seed < 0:
+            raise InputError(f"seed must be >= 0, got {config.seed}")
+        probe = probe_inertia(config.payload)
+        plant = plant_model(self.wam.model, probe, config.mismatch)
+        self.model = model_with_gravity(plant, config.gravity)
         self.dynamics = ContactDynamics(self.model, config.baumgarte_frequency)
+        self.dynamics.restitution = config.restitution
         nq = self.wam.nq
+        self.encoder_offsets = self._encoder_offsets(config)
         self.friction = JointFriction(
             config.viscous_friction_scale * self.wam.model.damping,
             finite_vector("coulomb_friction", config.coulomb_friction, nq),
@@ -107,7 +160,7 @@ class Simulator:
         )
         self.force_sensor = ForceSensor(
             self.model,
-            config.payload,
+            perturbed_probe(probe, config.mismatch),
             finite_vector("sensor_bias", config.sensor_bias, 6),
             finite_vector("sensor_noise_std", config.sensor_noise_std, 6),
             self._sensor_rng,
@@ -117,11 +170,27 @@ class Simulator:
         self.q = np.zeros(nq)
         self.v = np.zeros(nq)
         self._held_torque = np.zeros(nq)
+        self._impulse_wrench = np.zeros(6)
         self.reset(np.zeros(nq))
 
     # --- settings ---------------------------------------------------------------------
-    def _seed_streams(self) -> None:
-        torque, sensor = np.random.SeedSequence(self.config.seed).spawn(2)
+    def _encoder_offsets(self, config: SimulatorConfig) -> np.ndarray:
+        """Power-up counter values at the zero motor angle (random: the seed's third stream)."""
+        span = 1 << self.transmission.counter_bits
+        if config.encoder_offsets is None:
+            stream = np.random.SeedSequence(config.seed).spawn(3)[2]
+            return np.random.Generator(np.random.PCG64(stream)).integers(0, span, self.wam.nq)
+        offsets = np.asarray(config.encoder_offsets)
+        if offsets.shape != (self.wam.nq,) or np.any((offsets < 0) | (offsets >= span)):
+            raise InputError(
+                f"encoder_offsets must be {self.wam.nq} counts in [0, {span}), "
+                f"got {list(config.encoder_offsets)}"
+            )
+        return offsets.astype(np.int64)
+
+    def _seed_streams(self, seed: int | None = None) -> None:
+        self.seed = self.config.seed if seed is None else seed
+        torque, sensor = np.random.SeedSequence(self.seed).spawn(2)
         self._torque_rng = np.random.Generator(np.random.PCG64(torque))
         self._sensor_rng = np.random.Generator(np.random.PCG64(sensor))
         if hasattr(self, "actuators"):
@@ -145,15 +214,35 @@ class Simulator:
 
     def set_environment(self, environment: Environment) -> str:
         """Switch the environment; a configuration that penetrates a rigid surface is moved
-        onto it (at rest). Returns a note for the caller."""
+        onto it (at rest). A compliant contact sets the sub-steps (:func:`compliant_substeps`;
+        :class:`InputError`, nothing changed, if it needs too many). Returns a note."""
+        substeps = self.config.substeps
+        if environment.kind is ContactKind.COMPLIANT and environment.count:
+            trial = ContactDynamics(self.model, self.config.baumgarte_frequency)
+            trial.set_environment(environment)
+            mass = float(trial.effective_masses(self.q).min())
+            needed = compliant_substeps(
+                self.config.period, environment.stiffness, environment.damping, mass
+            )
+            substeps = max(substeps, needed)
         self.dynamics.set_environment(environment)
-        note = f"environment {environment.type.name}"
+        self.integrator.substeps = substeps
+        note = f"environment {environment.type.name}, {substeps} RK4 sub-step(s) per period"
         gaps = self.gaps()
         if environment.kind is ContactKind.RIGID and np.any(gaps < 0.0):
-            self.reset(self.q, project_onto_surface=True)
+            self.reset(self.q, project_onto_surface=True, restart=False)
             note += f" (configuration penetrated by {-gaps.min():.3g} m: moved onto the surface)"
+        self._mark_contacts()
         self._update_sensors()
         return note
+
+    def _mark_contacts(self) -> None:
+        """Rigid contacts touching the current configuration (|φ| at the hold tolerance) are in
+        contact."""
+        dyn = self.dynamics
+        if dyn.rigid:
+            gap = dyn.contacts.gaps_at(dyn.data, self.q)
+            dyn.set_active(gap <= HOLD_TOLERANCE)
 
     # --- state ------------------------------------------------------------------------
     def gaps(self, q: np.ndarray | None = None) -> np.ndarray:
@@ -168,13 +257,19 @@ class Simulator:
         positions,
         velocities=(),
         project_onto_surface: bool = False,
+        seed: int | None = None,
+        restart: bool = True,
     ) -> np.ndarray:
         """Put the arm at ``positions`` (and ``velocities``, default rest); returns q used.
 
         With ``project_onto_surface`` the configuration is first moved (least-norm joint
-        change) onto the active surfaces and the velocity made tangent to them. Also restarts
-        the noise streams from the seed, so runs after a reset repeat exactly.
+        change) onto the active surfaces and the velocity made tangent to them. Restarts the
+        cycle count and sim time at zero (unless ``restart`` is false) and the noise streams
+        from ``seed`` (default the configured one), so runs after a reset repeat exactly. The
+        encoder offsets are kept (no power cycle): the counts follow the motor angles.
         """
+        if seed is not None and seed < 0:
+            raise InputError(f"seed must be >= 0, got {seed}")
         nq = self.wam.nq
         q = finite_vector("joint_positions", positions, nq)
         v = (
@@ -201,8 +296,12 @@ class Simulator:
                 "use project_onto_surface"
             )
         self.q, self.v = q, v
-        self._seed_streams()
+        if restart:
+            self.cycle = 0
+            self._seed_streams(seed)
         self._held_torque = self.actuators.joint_torque(np.zeros(nq), q)
+        self._impulse_wrench = np.zeros(6)
+        self._mark_contacts()
         self._update_sensors()
         return q.copy()
 
@@ -226,24 +325,46 @@ class Simulator:
         """
         currents = self.actuators.validate(currents)
         tau = self.actuators.joint_torque(currents, self.q)
-        q1, v1, start, end = self.integrator.step(self.q, self.v, tau)
+        step = self.integrator.step(self.q, self.v, tau)
+        q1, v1 = step.positions, step.velocities
         if not math.isfinite(q1.dot(q1) + v1.dot(v1)):  # any NaN or inf, or an overflow
             raise FloatingPointError(f"integration diverged at cycle {self.cycle}")
+        impulses = np.zeros(self.environment.count)
+        for impact in step.impacts:
+            impulses += impact.impulses
         truth = CycleTruth(
             self.cycle,
             self.time,
             self.q,
-            self.v,
-            start.accelerations,
+            step.start_velocities,
+            step.start.accelerations,
             tau,
-            start.forces,
-            start.centres,
+            step.start.forces,
+            step.start.centres,
             self.dynamics.contacts.normals.copy(),
+            impulses,
+            step.impacts,
         )
+        self._impulse_wrench = self._sensor_impulse(step.impacts)
         self.q, self.v, self._held_torque = q1, v1, tau
         self.cycle += 1
-        self._update_sensors(end)
+        self._update_sensors(step.end)
         return truth
+
+    def _sensor_impulse(self, impacts: tuple[Impact, ...]) -> np.ndarray:
+        """Impulsive wrench (N·s, N·m·s) the probe exerted on the JR3 over the cycle."""
+        total = np.zeros(6)
+        contacts = self.dynamics.contacts
+        for impact in impacts:
+            centres = np.array(
+                [self.wam.frame_position(impact.positions, f) for f in self.environment.frames]
+            )
+            total += self.force_sensor.impulse(
+                impact.positions,
+                impact.velocities_after - impact.velocities_before,
+                contacts.wrench(impact.impulses, centres),
+            )
+        return total
 
     def _update_sensors(self, sample: Sample | None = None) -> None:
         """Sensor values at the current state, the held torque still applied (t_k⁻)."""
@@ -255,5 +376,8 @@ class Simulator:
         self.true_wrench = self.force_sensor.true_wrench(
             self.q, self.v, sample.accelerations, contact
         )
-        self.wrench = self.force_sensor.reading(self.true_wrench)
-        self.counts = encoder_counts(self.transmission, self.q)
+        # the JR3's filter spreads an impact over the sample it falls in: mean over the period
+        self.wrench = self.force_sensor.reading(
+            self.true_wrench + self._impulse_wrench / self.config.period
+        )
+        self.counts = encoder_counts(self.transmission, self.q, self.encoder_offsets)
