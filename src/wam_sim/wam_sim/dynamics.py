@@ -88,6 +88,13 @@ def solve_unilateral(A: np.ndarray, c: np.ndarray) -> np.ndarray:
     return np.zeros(2)
 
 
+def _independent(rows: np.ndarray) -> bool:
+    """Whether two constraint rows are linearly independent (not a slot exactly as wide as
+    the dumbbell, or a plane under both spheres of a beam along its normal)."""
+    a, b, d = rows[0].dot(rows[0]), rows[0].dot(rows[1]), rows[1].dot(rows[1])
+    return a * d - b * b > SINGULAR_DETERMINANT * a * d
+
+
 @dataclass(frozen=True)
 class Impact:
     """One impact within a cycle: when (s after the cycle's start), where and how hard."""
@@ -184,7 +191,7 @@ class ContactDynamics:
         # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
         # Otherwise (or with dependent rows) solve the LCP.
-        if len(active) == 1 or np.linalg.matrix_rank(rows) == len(active):
+        if len(active) == 1 or _independent(rows):
             a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
             lam = self.data.lambda_c.tolist()
             if all(f >= 0.0 for f in lam):
