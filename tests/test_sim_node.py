@@ -1,4 +1,5 @@
-"""sim_node over DDS: services, the lockstep exchange, command rejection and determinism."""
+"""sim_node over DDS: services, the lockstep exchange, command rejection and determinism,
+real-time scheduling, honest topics, /tf and /robot_description, clean shutdown."""
 
 from __future__ import annotations
 
@@ -7,24 +8,29 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import Point, Vector3
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from geometry_msgs.msg import Point, Vector3, WrenchStamped
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import seconds
-from wam_interfaces.msg import ContactModel, EncoderCounts, MotorCurrentCommand
+from wam_interfaces.msg import ContactModel, EncoderCounts, JointAccelerations, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 
 Q0 = [0.1, 0.9, 0.2, 1.5]  # config/wam_sim.yaml initial_positions
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-# a long timeout: without a valid command the simulator must not move during a test
-ARGS = ("--ros-args", "-p", "command_timeout:=60.0")
+LATCHED = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+ARGS = ()  # the default lockstep waits indefinitely: without a command nothing moves
 
 
 def spin_until(node, done: Callable[[], bool], timeout: float = 20.0) -> None:
@@ -53,6 +59,10 @@ class Lockstep:
         self.currents = [0.0, 0.6, 0.6, 0.0]
         self.answer = True
         self.rejected: dict[str, int] = {}
+        self.timing: dict[str, int] = {}
+        self.stall_at: int | None = None  # cycle at which to stop answering for stall seconds
+        self.stall = 0.0
+        self.stall_until = 0.0
         self.pub = node.create_publisher(
             MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, RELIABLE
         )
@@ -64,8 +74,12 @@ class Lockstep:
 
     def on_counts(self, msg: EncoderCounts) -> None:
         assert msg.counter_bits == 24 and msg.counts_per_revolution == 4096
-        assert len(msg.counts) == 4
+        assert len(msg.counts) == 4 and msg.header.frame_id == names.BASE_FRAME
         self.cycle = msg.cycle
+        if self.stall_at is not None and msg.cycle == self.stall_at:
+            self.stall_at, self.stall_until = None, time.monotonic() + self.stall
+        if time.monotonic() < self.stall_until:
+            return  # the controller stalls: no answer (the resends go unanswered too)
         if self.answer:
             self.send(self.currents)
 
@@ -80,6 +94,8 @@ class Lockstep:
         for status in msg.status:
             if status.name.endswith("sim_node: input validation"):
                 self.rejected = {v.key: int(v.value) for v in status.values}
+            if status.name.endswith("sim_node: timing"):
+                self.timing = {v.key: int(v.value) for v in status.values}
 
     def run(self, cycles: int) -> None:
         start = self.cycle
@@ -160,26 +176,30 @@ def test_lockstep_exchange_rejects_bad_currents_and_repeats_exactly(start_node, 
     assert loop.cycle == waiting  # nothing was integrated
     assert waiting not in loop.truth
 
-    def run_from_reset() -> list[list[float]]:
+    def run_from_reset(stall: float = 0.0) -> list[list[float]]:
         reset = ResetSimulation.Request(joint_positions=Q0)
         client = ros_node.create_client(ResetSimulation, names.SIM_RESET_SERVICE)
         assert client.wait_for_service(timeout_sec=10.0)
+        loop.answer = False
         future = client.call_async(reset)
         spin_until(ros_node, future.done)
         assert future.result().success
         ros_node.destroy_client(client)
-        start = loop.cycle  # a reset keeps the cycle count (sim time never runs backwards)
         loop.truth.clear()
+        loop.stall, loop.stall_at = stall, (10 if stall else None)
+        loop.cycle = 0  # a reset restarts the cycle count at zero
         loop.answer = True
         loop.send(loop.currents)
         loop.run(30)
         loop.answer = False
-        spin_until(ros_node, lambda: all(start + k in loop.truth for k in range(30)))
-        return [loop.truth[start + k] for k in range(30)]
+        spin_until(ros_node, lambda: all(k in loop.truth for k in range(30)))
+        return [loop.truth[k] for k in range(30)]
 
-    first, second = run_from_reset(), run_from_reset()
-    assert first == second  # bit-identical ground truth
+    first, second = run_from_reset(), run_from_reset(stall=1.0)
+    assert first == second  # bit-identical ground truth, a 1 s controller stall in the second
     assert first[0][:4] == Q0 and first[-1] != first[0]
+    spin_until(ros_node, lambda: loop.timing.get("waits", 0) >= 40)  # the stall's resends
+    assert loop.timing["stale_command_steps"] == 0
     assert node.alive()
 
 
@@ -203,16 +223,168 @@ class Watcher:
 def test_lockstep_timeout_integrates_with_the_held_command(start_node, ros_node):
     node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "command_timeout:=0.05")
     seen = Watcher(ros_node)
+    loop = Lockstep(ros_node)
+    loop.answer = False
     spin_until(ros_node, lambda: len(set(seen.cycles)) >= 4)  # no controller answers
     assert sorted(set(seen.cycles)) == list(range(min(seen.cycles), max(seen.cycles) + 1))
     ticks = np.array(seen.clock) / 1e-3  # /clock carries t_k = k T
     np.testing.assert_allclose(ticks, np.round(ticks), atol=1e-6)
     assert ticks.max() >= min(seen.cycles)
+    spin_until(ros_node, lambda: loop.timing.get("stale_command_steps", 0) >= 4)
     assert node.alive()
 
 
-def test_real_time_mode_free_runs(start_node, ros_node):
+def test_default_lockstep_waits_indefinitely_resending_at_the_resend_period(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "resend_period:=0.02")
+    seen = Watcher(ros_node)
+    arrivals: list[float] = []
+    ros_node.create_subscription(
+        EncoderCounts, names.ENCODER_COUNTS_TOPIC, lambda m: arrivals.append(time.monotonic()), 10
+    )
+    spin_until(ros_node, lambda: len(arrivals) >= 5)
+    start, count = arrivals[-1], len(arrivals)
+    spin_until(ros_node, lambda: time.monotonic() > start + 2.0, timeout=10.0)
+    rate = (len(arrivals) - count) / (arrivals[-1] - start)
+    assert rate == pytest.approx(50.0, rel=0.1)  # 25 Hz before: every other tick skipped
+    assert set(seen.cycles) == {0}  # nothing was integrated without a command
+    assert len(set(seen.clock)) == 1
+    assert node.alive()
+
+
+def test_late_commands_are_counted_and_dropped(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node")
+    loop = Lockstep(ros_node)
+    loop.run(10)
+    loop.answer = False
+    for _ in range(3):
+        loop.pub.publish(MotorCurrentCommand(cycle=0, currents=loop.currents))
+        spin_until(ros_node, lambda: True, timeout=1.0)
+        rclpy.spin_once(ros_node, timeout_sec=0.1)
+    spin_until(ros_node, lambda: loop.timing.get("late_commands", 0) >= 3)
+    assert node.alive()
+
+
+def test_honest_topics_contact_wrench_every_cycle_accelerations_message(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node")
+    call = lambda srv, name, req: _call(ros_node, srv, name, req)  # noqa: E731
+    tip = shared_model("pawn").frame_position(np.array(Q0))
+    env = SetEnvironment.Request(environment=plane(tip - np.array([0.0, 0.0, 0.05])))
+    assert call(SetEnvironment, names.SIM_SET_ENVIRONMENT_SERVICE, env).success
+    wrenches: list[WrenchStamped] = []
+    accelerations: list[JointAccelerations] = []
+    ros_node.create_subscription(
+        WrenchStamped, names.sim_contact_wrench_topic(0), wrenches.append, RELIABLE
+    )
+    ros_node.create_subscription(
+        JointAccelerations,
+        names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC,
+        accelerations.append,
+        RELIABLE,
+    )
+    loop = Lockstep(ros_node)
+    loop.currents = [0.0, 0.0, 0.0, 0.0]
+    spin_until(ros_node, lambda: len(wrenches) >= 20 and len(accelerations) >= 20)
+    assert all(w.header.frame_id == names.BASE_FRAME for w in wrenches)
+    free = [w for w in wrenches[:10]]  # the tip starts 5 cm above the plane: free
+    assert all(w.wrench.force.z == 0.0 and w.wrench.torque.x == 0.0 for w in free)
+    stamps = [round(seconds(w.header.stamp) / 1e-3) for w in wrenches]
+    assert stamps == list(range(stamps[0], stamps[0] + len(stamps)))  # every cycle
+    a = accelerations[-1]
+    assert list(a.name) == list(names.JOINT_NAMES) and len(a.acceleration) == 4
+    assert np.all(np.isfinite(a.acceleration)) and np.abs(a.acceleration).max() > 0.1  # falling
+    assert node.alive()
+
+
+def _call(ros_node, srv, name, request):
+    client = ros_node.create_client(srv, name)
+    assert client.wait_for_service(timeout_sec=20.0)
+    future = client.call_async(request)
+    spin_until(ros_node, future.done)
+    ros_node.destroy_client(client)
+    return future.result()
+
+
+def test_tf_and_robot_description_from_the_one_model(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "tf_publish_rate:=100.0")
+    descriptions: list[String] = []
+    static: list[TFMessage] = []
+    moving: list[TFMessage] = []
+    ros_node.create_subscription(
+        String, names.ROBOT_DESCRIPTION_TOPIC, descriptions.append, LATCHED
+    )
+    ros_node.create_subscription(TFMessage, names.TF_STATIC_TOPIC, static.append, LATCHED)
+    ros_node.create_subscription(TFMessage, names.TF_TOPIC, moving.append, RELIABLE)
+    loop = Lockstep(ros_node)
+    spin_until(ros_node, lambda: descriptions and static and len(moving) >= 3)
+    assert descriptions[0].data.startswith("<") and 'name="wam_j4"' in descriptions[0].data
+    children = {t.child_frame_id for t in static[0].transforms}
+    assert {names.SENSOR_FRAME, names.TIP_FRAME} <= children
+    wam = shared_model("pawn")
+    msg = moving[-1]
+    assert [t.child_frame_id for t in msg.transforms] == list(names.LINK_FRAMES)
+    cycle = round(
+        seconds(msg.header.stamp if hasattr(msg, "header") else msg.transforms[0].header.stamp)
+        / 1e-3
+    )
+    assert cycle % 10 == 0  # 100 Hz of sim time at T = 1 ms
+    # chain the transforms base → link4 and compare with the model's FK at the true q
+    truth = loop.truth[cycle][:4]
+    chained = pin.SE3.Identity()
+    for t in msg.transforms:
+        r, p = t.transform.rotation, t.transform.translation
+        chained = chained * pin.SE3(
+            pin.Quaternion(r.w, r.x, r.y, r.z).toRotationMatrix(), np.array([p.x, p.y, p.z])
+        )
+    expected = wam.frame_placement(np.array(truth), names.LINK_FRAMES[-1])
+    np.testing.assert_allclose(chained.homogeneous, expected.homogeneous, atol=1e-12)
+    assert node.alive()
+
+
+def test_bad_parameters_stop_with_one_line(run_executable):
+    for bad in (
+        "seed:=-1",
+        "restitution:=2.0",
+        "encoder_offsets:=[1, 2]",
+        "model_mismatch.link_mass_scale:=[1.0, 0.0, 1.0, 1.0]",
+        "command_timeout:=-1.0",
+    ):
+        result = run_executable("wam_sim", "sim_node", "--ros-args", "-p", bad, timeout=60.0)
+        assert result.returncode != 0, bad
+        assert "Traceback" not in result.stderr, result.stderr
+        assert "error:" in result.stderr
+
+
+def test_real_time_runs_on_absolute_deadlines(start_node, ros_node):
+    """20 s: sim time within 0.5 % of wall time, lost periods = wall time / T − cycles."""
+    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    clock: list[tuple[float, float]] = []
+    ros_node.create_subscription(
+        Clock, names.CLOCK_TOPIC, lambda m: clock.append((time.monotonic(), seconds(m.clock))), 10
+    )
+    loop = Lockstep(ros_node)
+    loop.answer = False
+    spin_until(ros_node, lambda: len(clock) > 0)
+    wall0, sim0 = clock[0]
+    spin_until(ros_node, lambda: time.monotonic() > wall0 + 20.0, timeout=40.0)
+    wall, sim = clock[-1]
+    elapsed = (wall - wall0) + sim0  # the first /clock seen was sim0 after the start
+    assert sim == pytest.approx(elapsed, rel=5e-3)
+    timing = dict(loop.timing)
+    assert timing
+    steps, lost = timing["steps"], timing["lost_periods"]
+    # the report was made at some tick: its lost periods are its elapsed periods − cycles
+    assert 0 <= lost <= 0.005 * steps + 20
+    assert node.alive()
+    node.stop()
+
+
+def test_real_time_sigint_exits_cleanly(start_node, ros_node):
     node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
-    assert node.alive()
+    code = node.stop()
+    output = node.output()
+    assert code == 0, output
+    assert (
+        "Traceback" not in output and "FATAL" not in output and "context is invalid" not in output
+    )

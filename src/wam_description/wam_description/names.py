@@ -52,3 +52,9 @@ def sim_contact_wrench_topic(index: int) -> str:
     ROS topic tokens may not start with a digit, so ``…/contact_wrench/contact_<i>``.
     """
     return f"{SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX}/contact_{index}"
+
+
+# --- Robot model and transforms (robot_state_publisher's names) ---------------------------
+ROBOT_DESCRIPTION_TOPIC: Final = "/robot_description"
+TF_TOPIC: Final = "/tf"
+TF_STATIC_TOPIC: Final = "/tf_static"

@@ -4,25 +4,34 @@ The node only translates parameters, messages and timing; the physics is
 :class:`wam_sim.simulator.Simulator`. Per cycle ``k`` (sim time ``t_k = k T``, carried in
 every header; ``/clock`` is published too, but nodes need not use sim time):
 
-* before the command: ``/clock`` = t_k, encoder counts (``EncoderCounts``, ``cycle = k``) and
-  the raw JR3 wrench (``/wam/ft/raw``, frame ``jr3_sensor``) of the state at t_k;
+* before the command: ``/clock`` = t_k, encoder counts (``EncoderCounts``, ``cycle = k``,
+  ``frame_id`` = ``wam_base``: the arm whose motors are counted; the counts are joint-space
+  data) and the raw JR3 wrench (``…/ft/raw``, frame ``jr3_sensor``) of the state at t_k;
 * after the command for cycle k was integrated, the ground truth of cycle k at t_k:
   ``…/joint_states`` (position, velocity, effort = the joint torque the motors applied, plus
-  the torque-noise disturbance), ``…/joint_accelerations`` (a ``sensor_msgs/JointState``
-  holding the time derivative of joint_states: ``position`` = q̇, ``velocity`` = q̈, ``effort``
-  empty) and ``…/contact_wrench/contact_<i>`` (``WrenchStamped`` in ``wam_base``: the force the
-  surface exerts on the probe at contact i, torque about the base origin; zero when free).
+  the torque-noise disturbance), ``…/joint_accelerations`` (``wam_interfaces/JointAccelerations``:
+  q̈ per joint name) and, every cycle for every contact of the environment,
+  ``…/contact_wrench/contact_<i>`` (``WrenchStamped`` in ``wam_base``: the force the surface
+  exerts on the probe at contact i, torque about the base origin; zero when not in contact);
+* ``/tf`` (the joints' link transforms, as robot_state_publisher computes them) every
+  ``1 / tf_publish_rate`` of sim time; ``/tf_static`` and ``/robot_description`` (the URDF,
+  ``std_msgs/String``) once, transient local (latched).
 
 Timing: ``lockstep`` integrates cycle k when a valid ``MotorCurrentCommand`` with ``cycle = k``
-arrives, or, after ``command_timeout``, with the last accepted command held (counted); while
-waiting, the sensors of cycle k are republished every ``resend_period``. ``real_time`` steps
-on a wall-clock timer with the newest accepted command, counting overruns (late ticks).
+arrives; while waiting, the sensors of cycle k are republished every ``resend_period``
+(counted as waits). With ``command_timeout`` = 0 (default) it waits indefinitely, so a run
+depends on nothing but the commands; with ``command_timeout`` > 0 a cycle is integrated after
+that time with the last accepted command held (counted as a stale-command step). Commands for
+an already integrated cycle are counted as late and dropped. ``real_time`` steps on absolute
+deadlines ``t₀ + k T`` (t₀: start or reset), catching up missed periods (at most
+``MAX_CATCH_UP`` per tick), and reports ``lost_periods`` = elapsed periods − integrated cycles.
 
 QoS: publishers are RELIABLE, KEEP_LAST 1 (any subscriber kind can match), the command
 subscription is BEST_EFFORT, KEEP_LAST 1 (any publisher kind can match); a lost command is
 covered by the resend path. Invalid commands (wrong size, non-finite, beyond
 ``command_limit``) and invalid service requests are answered/logged, counted on /diagnostics
-and never reach the integrator.
+and never reach the integrator. A diverging integration resets the arm to
+``initial_positions`` (counted as ``divergence_resets``).
 """
 
 from __future__ import annotations
@@ -32,12 +41,14 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import TransformStamped, WrenchStamped
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_msgs.msg import TFMessage
 
 from wam_description import names
 from wam_description.node_support import (
@@ -46,16 +57,20 @@ from wam_description.node_support import (
 )
 from wam_description.parameters import declare_defaults
 from wam_description.rejections import InputError, RejectionCounter
+from wam_description.urdf import build_urdf
 from wam_description.validation import positive
-from wam_interfaces.msg import EncoderCounts, MotorCurrentCommand
+from wam_interfaces.msg import EncoderCounts, JointAccelerations, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
+from wam_sim.plant import ModelMismatch
 from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig
+from wam_sim.transforms import LinkTransform, LinkTransforms
 
 NODE_NAME = "sim_node"
 TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
+MAX_CATCH_UP = 20  # real time: cycles integrated back-to-back in one tick at most
 
 
 PUBLISHED = QoSProfile(
@@ -64,16 +79,45 @@ PUBLISHED = QoSProfile(
 RECEIVED = QoSProfile(
     depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
 )
+LATCHED = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+TF = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def _positive(p: dict[str, Any], name: str) -> float:
     return positive(f"parameter {name}", float(p[name]))
 
 
+def _non_negative(p: dict[str, Any], name: str) -> float:
+    value = float(p[name])
+    if not value >= 0.0:
+        raise InputError(f"parameter {name} must be >= 0, got {p[name]}")
+    return value
+
+
+def mismatch_from(p: dict[str, Any]) -> ModelMismatch:
+    prefix = "model_mismatch."
+    return ModelMismatch(
+        link_mass_scale=tuple(p[prefix + "link_mass_scale"]),
+        link_inertia_scale=tuple(p[prefix + "link_inertia_scale"]),
+        armature_scale=tuple(p[prefix + "armature_scale"]),
+        payload_mass_error=float(p[prefix + "payload_mass_error"]),
+        payload_com_error=tuple(p[prefix + "payload_com_error"]),
+    ).validated()
+
+
 def config_from_parameters(p: dict[str, Any]) -> SimulatorConfig:
     """The simulator configuration of the node's parameters (validated)."""
     if int(p["substeps"]) < 1:
         raise InputError(f"parameter substeps must be >= 1, got {p['substeps']}")
+    if int(p["seed"]) < 0:
+        raise InputError(f"parameter seed must be >= 0, got {p['seed']}")
+    if not 0.0 <= float(p["restitution"]) <= 1.0:
+        raise InputError(f"parameter restitution must be in [0, 1], got {p['restitution']}")
     for name in ("viscous_friction_scale", "coulomb_smoothing_speed"):
         _positive(p, name)
     for name in ("coulomb_friction", "torque_noise_std", "sensor_noise_std", "joint_stop_damping"):
@@ -101,6 +145,9 @@ def config_from_parameters(p: dict[str, Any]) -> SimulatorConfig:
         sensor_bias=tuple(p["sensor_bias"]),
         sensor_noise_std=tuple(p["sensor_noise_std"]),
         seed=int(p["seed"]),
+        restitution=float(p["restitution"]),
+        encoder_offsets=tuple(int(c) for c in p["encoder_offsets"]),
+        mismatch=mismatch_from(p),
     )
 
 
@@ -113,6 +160,16 @@ def disturbances_from(p: dict[str, Any]) -> Disturbances:
     )
 
 
+def transform_message(transform: LinkTransform, stamp: Time) -> TransformStamped:
+    msg = TransformStamped()
+    msg.header.stamp, msg.header.frame_id = stamp, transform.parent
+    msg.child_frame_id = transform.child
+    t, r = msg.transform.translation, msg.transform.rotation
+    t.x, t.y, t.z = transform.translation.tolist()
+    r.x, r.y, r.z, r.w = transform.rotation.tolist()
+    return msg
+
+
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
@@ -120,22 +177,44 @@ class SimNode(Node):
         if p["timing_mode"] not in TIMING_MODES:
             raise InputError(f"parameter timing_mode must be one of {TIMING_MODES}")
         self.lockstep = p["timing_mode"] == "lockstep"
-        self.command_timeout = _positive(p, "command_timeout")
+        self.command_timeout = _non_negative(p, "command_timeout")
         self.resend_period = _positive(p, "resend_period")
+        tf_rate = _non_negative(p, "tf_publish_rate")
+        self.initial_positions = list(p["initial_positions"])
         self.sim = Simulator(config_from_parameters(p))
         self.sim.set_disturbances(disturbances_from(p))
-        self.sim.reset(p["initial_positions"])
-        self.period_ns = round(self.sim.config.period * 1e9)
+        self.sim.reset(self.initial_positions)
+        period = self.sim.config.period
+        self.period_ns = round(period * 1e9)
+        self.tf_every = max(1, round(1.0 / (tf_rate * period))) if tf_rate > 0.0 else 0
         self.rejections = RejectionCounter()
-        self.timing = {"command_timeouts": 0, "resends": 0, "overruns": 0, "steps": 0}
+        self.timing = {
+            "steps": 0,
+            "waits": 0,
+            "stale_command_steps": 0,
+            "late_commands": 0,
+            "divergence_resets": 0,
+            "lost_periods": 0,
+            "late_periods": 0,
+        }
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
+        urdf = build_urdf(self.sim.config.payload)
+        self.transforms = LinkTransforms(self.sim.wam, urdf)
         self._make_messages()
         self._make_interfaces(float(p["diagnostics_period"]))
-        self._sent = self._waiting_since = time.monotonic()
+        self._publish_latched(urdf)
+        self._fresh = True  # sensors of a new cycle sent since the last watchdog tick
+        self._waiting_since = time.monotonic()
+        self._start_schedule()
         self.publish_sensors()
         self.get_logger().info(
             f"{p['timing_mode']} simulation of the WAM with the {self.sim.config.payload}, "
-            f"T = {self.sim.config.period * 1e3:g} ms"
+            f"T = {period * 1e3:g} ms, "
+            + (
+                f"command timeout {self.command_timeout:g} s"
+                if self.command_timeout > 0.0
+                else "waiting indefinitely for each command"
+            )
         )
 
     # --- set-up --------------------------------------------------------------------------
@@ -146,10 +225,11 @@ class SimNode(Node):
             counter_bits=self.sim.transmission.counter_bits,
             counts_per_revolution=self.sim.transmission.counts_per_revolution,
         )
+        self.counts_msg.header.frame_id = names.BASE_FRAME
         self.ft_msg = WrenchStamped()
         self.ft_msg.header.frame_id = names.SENSOR_FRAME
         self.state_msg = JointState(name=joints)
-        self.rate_msg = JointState(name=joints)
+        self.acceleration_msg = JointAccelerations(name=joints)
         self.contact_msgs = [WrenchStamped() for _ in range(MAX_CONTACTS)]
         for msg in self.contact_msgs:
             msg.header.frame_id = names.BASE_FRAME
@@ -160,11 +240,16 @@ class SimNode(Node):
         self.counts_pub = pub(EncoderCounts, names.ENCODER_COUNTS_TOPIC, PUBLISHED)
         self.ft_pub = pub(WrenchStamped, names.FT_RAW_TOPIC, PUBLISHED)
         self.state_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
-        self.rate_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED)
+        self.acceleration_pub = pub(
+            JointAccelerations, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED
+        )
         self.contact_pubs = [
             pub(WrenchStamped, names.sim_contact_wrench_topic(i), PUBLISHED)
             for i in range(MAX_CONTACTS)
         ]
+        self.tf_pub = pub(TFMessage, names.TF_TOPIC, TF)
+        self.tf_static_pub = pub(TFMessage, names.TF_STATIC_TOPIC, LATCHED)
+        self.description_pub = pub(String, names.ROBOT_DESCRIPTION_TOPIC, LATCHED)
         self.create_subscription(
             MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self.on_command, RECEIVED
         )
@@ -179,10 +264,15 @@ class SimNode(Node):
             self, self.rejections, diagnostics_period, {"timing": self.timing}
         )
         if self.lockstep:
-            self.create_timer(min(self.resend_period, self.command_timeout), self.on_watchdog)
+            self.create_timer(self.resend_period, self.on_watchdog)
         else:
             self.create_timer(self.sim.config.period, self.on_tick)
-            self._next_tick = time.monotonic() + self.sim.config.period
+
+    def _publish_latched(self, urdf: str) -> None:
+        self.description_pub.publish(String(data=urdf))
+        stamp = self.stamp(0)
+        fixed = [transform_message(t, stamp) for t in self.transforms.fixed_transforms()]
+        self.tf_static_pub.publish(TFMessage(transforms=fixed))
 
     # --- time and messages --------------------------------------------------------------
     def stamp(self, cycle: int) -> Time:
@@ -204,26 +294,28 @@ class SimNode(Node):
         f, m = ft.wrench.force, ft.wrench.torque
         f.x, f.y, f.z, m.x, m.y, m.z = sim.wrench.tolist()
         self.ft_pub.publish(ft)
-        self._sent = time.monotonic()
 
     def publish_truth(self, truth: CycleTruth) -> None:
         stamp = self.stamp(truth.cycle)
-        state, rate = self.state_msg, self.rate_msg
-        state.header.stamp = rate.header.stamp = stamp
+        state, acceleration = self.state_msg, self.acceleration_msg
+        state.header.stamp = acceleration.header.stamp = stamp
         state.position, state.velocity = truth.positions.tolist(), truth.velocities.tolist()
         state.effort = truth.torques.tolist()
-        rate.position, rate.velocity = state.velocity, truth.accelerations.tolist()
+        acceleration.acceleration = truth.accelerations.tolist()
         self.state_pub.publish(state)
-        self.rate_pub.publish(rate)
+        self.acceleration_pub.publish(acceleration)
+        forces = truth.contact_forces[:, None] * truth.contact_normals
+        torques = np.cross(truth.contact_points, forces)
         for i in range(len(truth.contact_forces)):
-            force = truth.contact_forces[i] * truth.contact_normals[i]
-            torque = np.cross(truth.contact_points[i], force)
             msg = self.contact_msgs[i]
             msg.header.stamp = stamp
             w = msg.wrench
-            w.force.x, w.force.y, w.force.z = force.tolist()
-            w.torque.x, w.torque.y, w.torque.z = torque.tolist()
+            w.force.x, w.force.y, w.force.z = forces[i].tolist()
+            w.torque.x, w.torque.y, w.torque.z = torques[i].tolist()
             self.contact_pubs[i].publish(msg)
+        if self.tf_every and truth.cycle % self.tf_every == 0:
+            moving = self.transforms.moving_transforms(truth.positions)
+            self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
 
     # --- stepping -----------------------------------------------------------------------
     def advance(self, currents: np.ndarray) -> None:
@@ -232,13 +324,18 @@ class SimNode(Node):
         try:
             truth = self.sim.step(currents)
         except FloatingPointError as err:
-            self.get_logger().error(f"{err}; resetting to the start configuration")
-            self.sim.reset(self.get_parameter("initial_positions").value)
+            self.timing["divergence_resets"] += 1
+            self.get_logger().error(
+                f"{err}; resetting to initial_positions "
+                f"({self.timing['divergence_resets']} divergence resets so far)"
+            )
+            self.sim.reset(self.initial_positions, restart=False)
         else:
             self.publish_truth(truth)
         self.timing["steps"] += 1
         self.publish_sensors()
-        self._waiting_since = self._sent
+        self._fresh = True
+        self._waiting_since = time.monotonic()
 
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
@@ -253,42 +350,67 @@ class SimNode(Node):
         if self.lockstep and msg.cycle != self.sim.cycle:
             if msg.cycle > self.sim.cycle:
                 self.reject("current_command", f"cycle {msg.cycle} is ahead of {self.sim.cycle}")
-            return  # a late answer to a cycle already integrated after a timeout
+            else:
+                self.timing["late_commands"] += 1  # an answer to a cycle already integrated
+            return
         self.command = currents
         if self.lockstep:
             self.advance(currents)
 
     def on_watchdog(self) -> None:
-        now = time.monotonic()
-        if now - self._waiting_since >= self.command_timeout:
-            self.timing["command_timeouts"] += 1
+        """Lockstep, every resend_period: resend the sensors if no new cycle went out since
+        the last tick (so an idle wait resends at exactly resend_period); with a command
+        timeout, integrate with the held command once it passed."""
+        if not self.context.ok():
+            return
+        if self._fresh:
+            self._fresh = False
+            return
+        waited = time.monotonic() - self._waiting_since
+        if self.command_timeout > 0.0 and waited >= self.command_timeout:
+            self.timing["stale_command_steps"] += 1
             self.advance(self.command)
-        elif now - self._sent >= self.resend_period:
-            self.timing["resends"] += 1
-            self.publish_sensors()
+            return
+        self.timing["waits"] += 1
+        self.publish_sensors()
+
+    def _start_schedule(self) -> None:
+        """Real time: cycle k is due at ``t₀ + k T`` from now on."""
+        self._t0 = time.monotonic()
 
     def on_tick(self) -> None:
-        now, period = time.monotonic(), self.sim.config.period
-        if now - self._next_tick > period:
-            self.timing["overruns"] += 1
-            self._next_tick = now
-        self._next_tick += period
-        self.advance(self.command)
+        """Real time: integrate every cycle whose deadline passed (at most MAX_CATCH_UP)."""
+        if not self.context.ok():
+            return
+        due = int((time.monotonic() - self._t0) / self.sim.config.period)
+        first = self.sim.cycle
+        steps = min(due - first, MAX_CATCH_UP)
+        for _ in range(steps):
+            self.advance(self.command)
+        # cycle c is late if integrated more than one period after its deadline (c + 1) T
+        self.timing["late_periods"] += max(0, min(first + steps, due - 1) - first)
+        self.timing["lost_periods"] = max(0, due - self.sim.cycle)
 
     # --- services -----------------------------------------------------------------------
     def on_reset(self, request, response):
+        seed = None if request.seed == -1 else int(request.seed)
         try:
             used = self.sim.reset(
-                request.joint_positions, request.joint_velocities, request.project_onto_surface
+                request.joint_positions,
+                request.joint_velocities,
+                request.project_onto_surface,
+                seed=seed,
             )
         except InputError as err:
             self.reject("reset_request", str(err))
             response.success, response.message = False, str(err)
             return response
         response.success, response.joint_positions_used = True, used.tolist()
-        response.message = f"reset at cycle {self.sim.cycle}"
+        response.message = f"reset: cycle 0, seed {self.sim.seed}"
+        self._start_schedule()
         self.publish_sensors()
-        self._waiting_since = self._sent
+        self._fresh = True
+        self._waiting_since = time.monotonic()
         return response
 
     def on_set_environment(self, request, response):
@@ -308,12 +430,14 @@ class SimNode(Node):
                 request.stiffness,
                 request.damping,
             )
+            response.message = self.sim.set_environment(environment)
         except InputError as err:
             self.reject("environment_request", str(err))
             response.success, response.message = False, str(err)
             return response
-        response.success, response.message = True, self.sim.set_environment(environment)
+        response.success = True
         self.publish_sensors()
+        self._fresh = True
         return response
 
     def on_set_disturbances(self, request, response):

@@ -89,7 +89,7 @@ class SimulatorConfig:
     sensor_noise_std: tuple[float, ...] = (0.0,) * 6  # N, N·m
     seed: int = 0
     restitution: float = 0.0  # Newton's coefficient of the rigid impacts (0 plastic)
-    encoder_offsets: tuple[int, ...] | None = None  # counts at the zero angle; None: random
+    encoder_offsets: tuple[int, ...] | None = None  # counts at zero angle; None, -1: random
     mismatch: ModelMismatch = field(default_factory=ModelMismatch)
 
 
@@ -175,18 +175,20 @@ class Simulator:
 
     # --- settings ---------------------------------------------------------------------
     def _encoder_offsets(self, config: SimulatorConfig) -> np.ndarray:
-        """Power-up counter values at the zero motor angle (random: the seed's third stream)."""
-        span = 1 << self.transmission.counter_bits
+        """Power-up counter values at the zero motor angle; ``None`` or ``-1`` entries random
+        (the seed's third stream)."""
+        span, nq = 1 << self.transmission.counter_bits, self.wam.nq
+        stream = np.random.SeedSequence(config.seed).spawn(3)[2]
+        random = np.random.Generator(np.random.PCG64(stream)).integers(0, span, nq)
         if config.encoder_offsets is None:
-            stream = np.random.SeedSequence(config.seed).spawn(3)[2]
-            return np.random.Generator(np.random.PCG64(stream)).integers(0, span, self.wam.nq)
+            return random
         offsets = np.asarray(config.encoder_offsets)
-        if offsets.shape != (self.wam.nq,) or np.any((offsets < 0) | (offsets >= span)):
+        if offsets.shape != (nq,) or np.any((offsets < -1) | (offsets >= span)):
             raise InputError(
-                f"encoder_offsets must be {self.wam.nq} counts in [0, {span}), "
+                f"encoder_offsets must be {nq} counts in [0, {span}) or -1 (random), "
                 f"got {list(config.encoder_offsets)}"
             )
-        return offsets.astype(np.int64)
+        return np.where(offsets == -1, random, offsets).astype(np.int64)
 
     def _seed_streams(self, seed: int | None = None) -> None:
         self.seed = self.config.seed if seed is None else seed
