@@ -52,6 +52,7 @@ from tf2_msgs.msg import TFMessage
 
 from wam_description import names
 from wam_description.node_support import (
+    log_interfaces,
     publish_rejections_periodically,
     run_node,
 )
@@ -216,6 +217,7 @@ class SimNode(Node):
                 else "waiting indefinitely for each command"
             )
         )
+        log_interfaces(self)
 
     # --- set-up --------------------------------------------------------------------------
     def _make_messages(self) -> None:
