@@ -3,7 +3,10 @@
 1. Cost of :meth:`Simulator.step` at the default 1 ms period: free motion (pawn, gravity and
    joint friction on, gravity-compensating currents), rigid plane contact (pawn pressing with
    10 N) and rigid dual walls (dumbbell); in µs and as a share of the period (target < 10 %).
-2. Lockstep rate: ``sim_node`` (lockstep) in one process and the gravity-compensating PD of
+2. Real-time tracking: ``sim_node`` in ``real_time`` mode for ``--real-time-seconds`` (20 s):
+   sim time (``/clock``) against wall time (target within 0.5 %) and its own counts of
+   elapsed and lost periods (lost = elapsed − cycles).
+3. Lockstep rate: ``sim_node`` (lockstep) in one process and the gravity-compensating PD of
    ``closed_loop_example`` in another exchange counts and currents over DDS; the controller
    reports cycles per wall-clock second (target ≥ 1000).
 
@@ -64,6 +67,54 @@ def step_costs(steps: int) -> None:
         print(f"step cost {name:36s} {cost * 1e6:7.1f} us  = {share:6.1%} of the period")
 
 
+def real_time_tracking(seconds: float) -> None:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rosgraph_msgs.msg import Clock
+
+    from wam_description import names
+    from wam_description.node_support import seconds as to_seconds
+
+    os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 100 + 101)
+    log_dir = Path(tempfile.mkdtemp(prefix="bench_sim_"))
+    sim = NodeProcess(
+        INSTALL, "wam_sim", "sim_node", ["--ros-args", "-p", "timing_mode:=real_time"], log_dir
+    )
+    rclpy.init()
+    node = rclpy.create_node("bench_sim_real_time")
+    clock: list[tuple[float, float]] = []
+    timing: list[dict[str, int]] = []
+
+    def on_diagnostics(msg) -> None:
+        for status in msg.status:
+            if status.name.endswith("sim_node: timing"):
+                timing.append({v.key: int(v.value) for v in status.values})
+
+    node.create_subscription(
+        Clock, names.CLOCK_TOPIC, lambda m: clock.append((time.monotonic(), to_seconds(m.clock))), 1
+    )
+    node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, on_diagnostics, 10)
+    try:
+        while not clock:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        end = clock[0][0] + seconds
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+        sim.stop()
+    (wall0, sim0), (wall1, sim1) = clock[0], clock[-1]
+    wall, simulated = wall1 - wall0, sim1 - sim0
+    last = timing[-1]
+    print(
+        f"real time: {wall:.2f} s wall, {simulated:.3f} s sim ({simulated / wall - 1:+.2%}); "
+        f"elapsed periods {last['elapsed_periods']}, cycles {last['steps']}, "
+        f"lost {last['lost_periods']} (elapsed - cycles = "
+        f"{last['elapsed_periods'] - last['steps']}), late {last['late_periods']}"
+    )
+
+
 def lockstep_rate(seconds: float) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 100 + 101)
     log_dir = Path(tempfile.mkdtemp(prefix="bench_sim_"))
@@ -81,9 +132,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000)
     parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--real-time-seconds", type=float, default=20.0)
     args = parser.parse_args()
     print(f"load average: {os.getloadavg()}")
     step_costs(args.steps)
+    real_time_tracking(args.real_time_seconds)
     lockstep_rate(args.seconds)
 
 

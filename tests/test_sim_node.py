@@ -355,27 +355,30 @@ def test_bad_parameters_stop_with_one_line(run_executable):
 
 
 def test_real_time_runs_on_absolute_deadlines(start_node, ros_node):
-    """20 s: sim time within 0.5 % of wall time, lost periods = wall time / T − cycles."""
+    """The schedule follows the wall clock and every lost period is counted: elapsed periods
+    track wall time, lost periods = elapsed periods − cycles (whatever the CPU load; whether
+    the node keeps up at 1 kHz is benchmarks/bench_sim.py's measurement)."""
     node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
     clock: list[tuple[float, float]] = []
+    timing: list[tuple[float, dict[str, int]]] = []
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("sim_node: timing"):
+                timing.append((time.monotonic(), {v.key: int(v.value) for v in status.values}))
+
     ros_node.create_subscription(
-        Clock, names.CLOCK_TOPIC, lambda m: clock.append((time.monotonic(), seconds(m.clock))), 10
+        Clock, names.CLOCK_TOPIC, lambda m: clock.append((time.monotonic(), seconds(m.clock))), 1
     )
-    loop = Lockstep(ros_node)
-    loop.answer = False
+    ros_node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, on_diagnostics, 10)
     spin_until(ros_node, lambda: len(clock) > 0)
     wall0, sim0 = clock[0]
-    spin_until(ros_node, lambda: time.monotonic() > wall0 + 20.0, timeout=40.0)
-    wall, sim = clock[-1]
-    elapsed = (wall - wall0) + sim0  # the first /clock seen was sim0 after the start
-    assert sim == pytest.approx(elapsed, rel=5e-3)
-    timing = dict(loop.timing)
-    assert timing
-    steps, lost = timing["steps"], timing["lost_periods"]
-    # the report was made at some tick: its lost periods are its elapsed periods − cycles
-    assert 0 <= lost <= 0.005 * steps + 20
+    spin_until(ros_node, lambda: len(timing) >= 1 and timing[-1][0] > wall0 + 5.0, timeout=30.0)
+    received, last = timing[-1]
+    assert last["lost_periods"] == last["elapsed_periods"] - last["steps"]
+    since_start = received - wall0 + sim0  # wall time since cycle 0 was due, seen by the test
+    assert last["elapsed_periods"] * 1e-3 == pytest.approx(since_start, rel=5e-3)
     assert node.alive()
-    node.stop()
 
 
 def test_real_time_sigint_exits_cleanly(start_node, ros_node):
@@ -383,7 +386,7 @@ def test_real_time_sigint_exits_cleanly(start_node, ros_node):
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
     code = node.stop()
-    output = node.output()
+    output = node.log_path.read_text(errors="replace")
     assert code == 0, output
     assert (
         "Traceback" not in output and "FATAL" not in output and "context is invalid" not in output

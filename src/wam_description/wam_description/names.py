@@ -61,6 +61,6 @@ def sim_contact_wrench_topic(index: int) -> str:
 
 
 # --- Robot model and transforms (robot_state_publisher's names) ---------------------------
-ROBOT_DESCRIPTION_TOPIC: Final = "/robot_description"
-TF_TOPIC: Final = "/tf"
+ROBOT_DESCRIPTION_TOPIC: Final = "robot_description"  # std_msgs/String, latched, the URDF
+TF_TOPIC: Final = "/tf"  # graph-wide, like /clock
 TF_STATIC_TOPIC: Final = "/tf_static"

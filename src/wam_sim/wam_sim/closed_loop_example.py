@@ -2,9 +2,10 @@
 
 How a controller talks to the simulated robot at motor level, the way it would talk to the
 ServoToGo card: each cycle k it reads ``EncoderCounts`` (cycle k), decodes the joint angles
-through the transmission, and answers with a ``MotorCurrentCommand`` for cycle k. The control
-law is a gravity-compensating joint PD, ``τ = g(q) + Kp (q_d − q) + Kd (q̇_d − q̂̇)`` (q̂̇ by
-differencing the decoded angles), tracking a smooth sinusoid about the start configuration.
+through the transmission (homed on the first sample, where the reset put the arm at ``START``:
+the counters start from a power-up offset), and answers with a ``MotorCurrentCommand`` for
+cycle k. The control law is a gravity-compensating joint PD,
+``τ = g(q) + Kp (q_d − q) + Kd (q̇_d − q̂̇)`` (q̂̇ by differencing the decoded angles), tracking a smooth sinusoid about the start configuration.
 The simulator's ground truth is recorded and a figure of the tracking is saved. In lockstep
 mode, the run also reports how many cycles per wall-clock second the loop achieved.
 
@@ -38,6 +39,21 @@ KP = np.array([300.0, 300.0, 100.0, 60.0])  # N·m/rad
 KD = np.array([8.0, 8.0, 3.0, 1.5])  # N·m·s/rad
 
 
+def home(transmission, counts: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Homing at a known pose (the README's homing contract): the counters' power-up offsets
+    are the raw counts minus the counts of ``pose``, where the arm stands (after the reset)."""
+    span = 1 << transmission.counter_bits
+    return (counts - transmission.encoder_counts(transmission.motor_positions(pose))) % span
+
+
+def joint_positions(transmission, counts: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Joint angles of raw counts once homed: the motors' travel spans far less than half the
+    counter range, so the offset-corrected count read as signed is the absolute count."""
+    span = 1 << transmission.counter_bits
+    signed = (counts - offsets + span // 2) % span - span // 2
+    return transmission.joint_positions_from_counts(signed)
+
+
 def reference(t: float) -> tuple[np.ndarray, np.ndarray]:
     """q_d(t) and q̇_d(t): a sinusoid about START that starts at rest-position START."""
     w = 2 * np.pi * FREQUENCY
@@ -53,7 +69,7 @@ class ClosedLoop(Node):
         self.wam, self.transmission = shared_model("pawn"), wam_transmission()
         self.cycles = cycles
         self.t0 = 0.0
-        self.counts = self.q_previous = self.t_previous = None
+        self.offsets = self.q_previous = self.t_previous = None
         self.command = MotorCurrentCommand()
         self.truth: list[tuple[float, list[float]]] = []
         self.first_cycle: int | None = None
@@ -84,11 +100,8 @@ class ClosedLoop(Node):
             return
         if self.first_cycle is None:
             self.first_cycle = msg.cycle
-        # The first sample is read as signed (the counters are zeroed at the calibrated home
-        # pose, so a motor is within half the counter range of zero); later ones are unwrapped.
-        previous = np.zeros(4, dtype=np.int64) if self.counts is None else self.counts
-        self.counts = self.transmission.unwrap_counts(np.asarray(msg.counts), previous)
-        q = self.transmission.joint_positions_from_counts(self.counts)
+            self.offsets = home(self.transmission, np.asarray(msg.counts), START)
+        q = joint_positions(self.transmission, np.asarray(msg.counts), self.offsets)
         stamp = seconds(msg.header.stamp)
         if msg.cycle == self.first_cycle:
             self.t0 = stamp

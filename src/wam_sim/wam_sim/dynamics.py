@@ -121,7 +121,13 @@ class ContactDynamics:
         self.restitution = 0.0
         self.set_environment(Environment())
 
-    def set_environment(self, environment: Environment) -> None:
+    def set_baumgarte_frequency(self, omega: float) -> None:
+        """Natural frequency ω (rad/s) of the drift stabilisation."""
+        self.omega = float(omega)
+        self.set_environment(self.environment, keep_contacts=True)
+
+    def set_environment(self, environment: Environment, keep_contacts: bool = False) -> None:
+        in_contact = self.in_contact.copy() if keep_contacts else None
         self.environment = environment
         self.contacts = ContactKinematics(self.model, environment)
         self.forces = np.zeros(environment.count)
@@ -129,6 +135,8 @@ class ContactDynamics:
         self._active: list[int] = []
         w, identity = self.omega, np.eye(environment.count)
         self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
+        if in_contact is not None:
+            self.set_active(in_contact)
 
     @property
     def rigid(self) -> bool:

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 import matplotlib
@@ -113,6 +114,9 @@ def run(argv: list[str]) -> None:
 
 
 def main() -> None:
-    from wam_description.node_support import run_script
-
+    try:  # rclpy loads slowly: a Ctrl-C while it does is an interruption too, not a traceback
+        from wam_description.node_support import run_script
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return
     run_script(run)

@@ -56,10 +56,10 @@ from wam_description.node_support import (
     publish_rejections_periodically,
     run_node,
 )
-from wam_description.parameters import declare_defaults
+from wam_description.parameters import LiveParameters, Spec
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.urdf import build_urdf
-from wam_description.validation import positive
+from wam_description.validation import finite_vector, positive
 from wam_interfaces.msg import EncoderCounts, JointAccelerations, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
@@ -87,6 +87,93 @@ LATCHED = QoSProfile(
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
 TF = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+FIXED = " Read-only: fixed at start-up."
+PARAMETERS: dict[str, Spec] = {
+    "payload": Spec(
+        "Probe on the JR3: pawn (plane, §4.4) or dumbbell (dual walls, §4.5)." + FIXED,
+        choices=("pawn", "dumbbell"),
+        read_only=True,
+    ),
+    "timing_mode": Spec(
+        "lockstep (cycle k integrated when its command arrives) or real_time (absolute "
+        "wall-clock deadlines)." + FIXED,
+        choices=TIMING_MODES,
+        read_only=True,
+    ),
+    "control_period": Spec("Control period T (s)." + FIXED, low=1e-5, high=1.0, read_only=True),
+    "substeps": Spec(
+        "RK4 sub-steps per period, at least (a compliant contact raises it).", low=1, high=100
+    ),
+    "gravity": Spec("Gravity on." + FIXED, read_only=True),
+    "baumgarte_frequency": Spec(
+        "Natural frequency (rad/s) of the critically damped drift stabilisation.",
+        low=1e-3,
+        high=1e4,
+    ),
+    "restitution": Spec("Newton's coefficient of restitution of rigid impacts.", 0.0, 1.0),
+    "command_timeout": Spec(
+        "Lockstep: 0 waits indefinitely for each command; > 0 integrates with the held command "
+        "after this time (s), counted as a stale-command step.",
+        low=0.0,
+        high=3600.0,
+    ),
+    "resend_period": Spec(
+        "Lockstep: period (s) of the sensor resends while waiting.", low=1e-3, high=60.0
+    ),
+    "initial_positions": Spec(
+        "Joint configuration (rad) at start-up and after a divergence reset.", -3.2, 3.2
+    ),
+    "seed": Spec(
+        "Seed of the noise streams (from the next reset) and, at start-up, of the random "
+        "encoder offsets.",
+        low=0,
+        high=2**62,
+    ),
+    "encoder_offsets": Spec(
+        "Encoder counts at the zero motor angle per motor, -1 random (power-up)." + FIXED,
+        low=-1,
+        high=2**24 - 1,
+        read_only=True,
+    ),
+    "command_limit": Spec("Commands with |I| above this (A) are rejected.", 1e-3, 1e3),
+    "viscous_friction_scale": Spec("Scale of wam4.yaml's joint viscous friction.", 0.0, 100.0),
+    "coulomb_friction": Spec("Joint Coulomb friction (N·m).", low=0.0, high=100.0),
+    "coulomb_smoothing_speed": Spec("Speed (rad/s) of the tanh smoothing.", 1e-6, 10.0),
+    "joint_stop_stiffness": Spec("Joint-stop spring (N·m/rad).", low=1e-3, high=1e6),
+    "joint_stop_damping": Spec("Joint-stop damper (N·m·s/rad).", low=0.0, high=1e4),
+    "ripple.fluctuation_fraction": Spec("Eq. C.1.1: a₁, ripple relative to K_t I.", 0.0, 1.0),
+    "ripple.fluctuation_periods": Spec("Eq. C.1.1: N₁ per motor revolution.", 0, 1000),
+    "ripple.cogging_torque": Spec("Eq. C.1.1: a₂ (N·m at the motor).", low=0.0, high=10.0),
+    "ripple.cogging_periods": Spec("Eq. C.1.1: N₂ per motor revolution.", 0, 1000),
+    "torque_noise_std": Spec("White joint torque noise (N·m per cycle).", low=0.0, high=100.0),
+    "sensor_bias": Spec("JR3 raw bias [fx fy fz tx ty tz] (N, N·m).", low=-1e3, high=1e3),
+    "sensor_noise_std": Spec("JR3 white noise std (N, N·m).", low=0.0, high=100.0),
+    "disturbances.torque_ripple": Spec("Motor torque ripple on (also SetDisturbances)."),
+    "disturbances.joint_friction": Spec("Joint friction on (also SetDisturbances)."),
+    "disturbances.torque_noise": Spec("Joint torque noise on (also SetDisturbances)."),
+    "disturbances.sensor_noise": Spec("JR3 noise on (also SetDisturbances)."),
+    "model_mismatch.link_mass_scale": Spec(
+        "Plant link masses / model's (CoM kept), per link." + FIXED, 0.01, 100.0, read_only=True
+    ),
+    "model_mismatch.link_inertia_scale": Spec(
+        "Plant link inertias about the CoM / model's, per link." + FIXED,
+        0.01,
+        100.0,
+        read_only=True,
+    ),
+    "model_mismatch.armature_scale": Spec(
+        "Plant armature / model's, per joint." + FIXED, 0.01, 100.0, read_only=True
+    ),
+    "model_mismatch.payload_mass_error": Spec(
+        "Plant probe mass − model's (kg)." + FIXED, -10.0, 10.0, read_only=True
+    ),
+    "model_mismatch.payload_com_error": Spec(
+        "Plant probe CoM − model's (m, jr3_sensor frame)." + FIXED, -1.0, 1.0, read_only=True
+    ),
+    "tf_publish_rate": Spec("Rate (Hz of sim time) of /tf; 0 off.", low=0.0, high=1e4),
+    "diagnostics_period": Spec("Period (s) of the counts on /diagnostics.", 0.01, 3600.0),
+}
 
 
 def _positive(p: dict[str, Any], name: str) -> float:
@@ -174,27 +261,23 @@ def transform_message(transform: LinkTransform, stamp: Time) -> TransformStamped
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
-        p = declare_defaults(self, "wam_sim", NODE_NAME)
-        if p["timing_mode"] not in TIMING_MODES:
-            raise InputError(f"parameter timing_mode must be one of {TIMING_MODES}")
+        self.sim: Simulator | None = None
+        self.watchdog_timer = self.diagnostics_timer = None
+        self.rejections = RejectionCounter()
+        self.params = LiveParameters(
+            self, "wam_sim", NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        p = self.params.values
         self.lockstep = p["timing_mode"] == "lockstep"
-        self.command_timeout = _non_negative(p, "command_timeout")
-        self.resend_period = _positive(p, "resend_period")
-        tf_rate = _non_negative(p, "tf_publish_rate")
-        self.initial_positions = list(p["initial_positions"])
-        self.sim = Simulator(config_from_parameters(p))
-        self.sim.set_disturbances(disturbances_from(p))
-        self.sim.reset(self.initial_positions)
         period = self.sim.config.period
         self.period_ns = round(period * 1e9)
-        self.tf_every = max(1, round(1.0 / (tf_rate * period))) if tf_rate > 0.0 else 0
-        self.rejections = RejectionCounter()
         self.timing = {
             "steps": 0,
             "waits": 0,
             "stale_command_steps": 0,
             "late_commands": 0,
             "divergence_resets": 0,
+            "elapsed_periods": 0,
             "lost_periods": 0,
             "late_periods": 0,
         }
@@ -218,6 +301,33 @@ class SimNode(Node):
             )
         )
         log_interfaces(self)
+
+    # --- parameters ----------------------------------------------------------------------
+    def _apply_parameters(self, values: dict[str, Any]) -> None:
+        """Start-up and every live change: validate everything first, then apply."""
+        config = config_from_parameters(values)
+        initial = finite_vector("parameter initial_positions", values["initial_positions"], 4)
+        tf_rate = _non_negative(values, "tf_publish_rate")
+        command_timeout = _non_negative(values, "command_timeout")
+        resend_period = _positive(values, "resend_period")
+        diagnostics_period = _positive(values, "diagnostics_period")
+        if self.sim is None:
+            sim = Simulator(config)
+            sim.reset(initial)  # InputError if outside the limits
+            self.sim = sim
+        else:
+            if not self.sim.wam.within_limits(initial):
+                raise InputError(f"parameter initial_positions {initial.tolist()} outside limits")
+            self.sim.configure(config)
+            if self.watchdog_timer is not None:
+                self.watchdog_timer.timer_period_ns = round(resend_period * 1e9)
+            if self.diagnostics_timer is not None:
+                self.diagnostics_timer.timer_period_ns = round(diagnostics_period * 1e9)
+        self.sim.set_disturbances(disturbances_from(values))
+        self.initial_positions = initial.tolist()
+        self.command_timeout, self.resend_period = command_timeout, resend_period
+        period = self.sim.config.period
+        self.tf_every = max(1, round(1.0 / (tf_rate * period))) if tf_rate > 0.0 else 0
 
     # --- set-up --------------------------------------------------------------------------
     def _make_messages(self) -> None:
@@ -262,11 +372,11 @@ class SimNode(Node):
         self.create_service(
             SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE, self.on_set_disturbances
         )
-        publish_rejections_periodically(
+        self.diagnostics_timer = publish_rejections_periodically(
             self, self.rejections, diagnostics_period, {"timing": self.timing}
         )
         if self.lockstep:
-            self.create_timer(self.resend_period, self.on_watchdog)
+            self.watchdog_timer = self.create_timer(self.resend_period, self.on_watchdog)
         else:
             self.create_timer(self.sim.config.period, self.on_tick)
 
@@ -391,6 +501,7 @@ class SimNode(Node):
             self.advance(self.command)
         # cycle c is late if integrated more than one period after its deadline (c + 1) T
         self.timing["late_periods"] += max(0, min(first + steps, due - 1) - first)
+        self.timing["elapsed_periods"] = due
         self.timing["lost_periods"] = max(0, due - self.sim.cycle)
 
     # --- services -----------------------------------------------------------------------

@@ -171,7 +171,47 @@ class Simulator:
         self.v = np.zeros(nq)
         self._held_torque = np.zeros(nq)
         self._impulse_wrench = np.zeros(6)
+        self._compliant_substeps = 1
         self.reset(np.zeros(nq))
+
+    #: fields fixed at construction (the plant, the clock, the encoders' power-up)
+    FIXED = ("payload", "period", "gravity", "encoder_offsets", "mismatch")
+
+    def configure(self, config: SimulatorConfig) -> None:
+        """Apply a new configuration at run time (the live parameters of ``sim_node``).
+
+        Everything but :attr:`FIXED` takes effect from the next step; the seed from the next
+        reset. Raises :class:`InputError` (nothing changed) for an invalid one.
+        """
+        nq = self.wam.nq
+        changed = [f for f in self.FIXED if getattr(config, f) != getattr(self.config, f)]
+        if changed:
+            raise InputError(f"{', '.join(changed)} cannot change while running")
+        if not (math.isfinite(config.restitution) and 0.0 <= config.restitution <= 1.0):
+            raise InputError(f"restitution must be in [0, 1], got {config.restitution}")
+        if config.seed < 0 or config.substeps < 1:
+            raise InputError("seed must be >= 0 and substeps >= 1")
+        friction = JointFriction(
+            config.viscous_friction_scale * self.wam.model.damping,
+            finite_vector("coulomb_friction", config.coulomb_friction, nq),
+            config.coulomb_smoothing_speed,
+        )
+        noise = finite_vector("torque_noise_std", config.torque_noise_std, nq)
+        bias = finite_vector("sensor_bias", config.sensor_bias, 6)
+        sensor_noise = finite_vector("sensor_noise_std", config.sensor_noise_std, 6)
+        friction.enabled = self.friction.enabled
+        self.friction = self.integrator.friction = friction
+        self.integrator.stops = JointStops(
+            self.wam.lower, self.wam.upper, config.joint_stop_stiffness, config.joint_stop_damping
+        )
+        self.integrator.substeps = max(config.substeps, self._compliant_substeps)
+        self.dynamics.restitution = config.restitution
+        self.dynamics.set_baumgarte_frequency(config.baumgarte_frequency)
+        self.actuators.command_limit = float(config.command_limit)
+        self.actuators.ripple = config.ripple
+        self.actuators.torque_noise_std = noise
+        self.force_sensor.bias, self.force_sensor.noise_std = bias, sensor_noise
+        self.config = config
 
     # --- settings ---------------------------------------------------------------------
     def _encoder_offsets(self, config: SimulatorConfig) -> np.ndarray:
@@ -218,7 +258,7 @@ class Simulator:
         """Switch the environment; a configuration that penetrates a rigid surface is moved
         onto it (at rest). A compliant contact sets the sub-steps (:func:`compliant_substeps`;
         :class:`InputError`, nothing changed, if it needs too many). Returns a note."""
-        substeps = self.config.substeps
+        needed = 1
         if environment.kind is ContactKind.COMPLIANT and environment.count:
             trial = ContactDynamics(self.model, self.config.baumgarte_frequency)
             trial.set_environment(environment)
@@ -226,9 +266,9 @@ class Simulator:
             needed = compliant_substeps(
                 self.config.period, environment.stiffness, environment.damping, mass
             )
-            substeps = max(substeps, needed)
         self.dynamics.set_environment(environment)
-        self.integrator.substeps = substeps
+        self._compliant_substeps = needed
+        substeps = self.integrator.substeps = max(self.config.substeps, needed)
         note = f"environment {environment.type.name}, {substeps} RK4 sub-step(s) per period"
         gaps = self.gaps()
         if environment.kind is ContactKind.RIGID and np.any(gaps < 0.0):
