@@ -5,7 +5,8 @@ ServoToGo card: each cycle k it reads ``EncoderCounts`` (cycle k), decodes the j
 through the transmission (homed on the first sample, where the reset put the arm at ``START``:
 the counters start from a power-up offset), and answers with a ``MotorCurrentCommand`` for
 cycle k. The control law is a gravity-compensating joint PD,
-``τ = g(q) + Kp (q_d − q) + Kd (q̇_d − q̂̇)`` (q̂̇ by differencing the decoded angles), tracking a smooth sinusoid about the start configuration.
+``τ = g(q) + Kp (q_d − q) + Kd (q̇_d − q̂̇)`` (q̂̇ by differencing
+the decoded angles), tracking a smooth sinusoid about the start configuration.
 The simulator's ground truth is recorded and a figure of the tracking is saved. In lockstep
 mode, the run also reports how many cycles per wall-clock second the loop achieved.
 
