@@ -391,3 +391,62 @@ def test_real_time_sigint_exits_cleanly(start_node, ros_node):
     assert (
         "Traceback" not in output and "FATAL" not in output and "context is invalid" not in output
     )
+
+
+def test_live_parameters_take_effect_or_are_refused(start_node, ros_node, parameters):
+    node = start_node("wam_sim", "sim_node")
+    loop = Lockstep(ros_node)
+    loop.run(5)
+    (result,) = parameters.set("sim_node", command_limit=1.0)
+    assert result.successful, result.reason
+    loop.currents = [0.0, 2.0, 0.0, 0.0]  # within the default 13.8 A, beyond the new 1 A
+    spin_until(ros_node, lambda: "exceeds the ±1.0 A" in node.output())
+    (result,) = parameters.set("sim_node", joint_stop_damping=-1.0)
+    assert not result.successful and "joint_stop_damping" in result.reason
+    (result,) = parameters.set("sim_node", payload="dumbbell")
+    assert not result.successful  # read-only: the plant is built at start-up
+    (result,) = parameters.set("sim_node", **{"model_mismatch.payload_mass_error": 0.1})
+    assert not result.successful
+    (descriptor,) = parameters.describe("sim_node", "command_limit")
+    assert "rejected" in descriptor.description
+    assert descriptor.floating_point_range[0].to_value == 1e3
+    (descriptor,) = parameters.describe("sim_node", "encoder_offsets")
+    assert descriptor.read_only
+    assert node.alive()
+
+
+def test_tf_message_type_hash_is_the_stock_one():
+    """Built from src/tf2_msgs or installed by ROS: the same type as a stock Jazzy install's."""
+    import json
+    from pathlib import Path
+
+    from ament_index_python.packages import get_package_share_directory
+
+    description = Path(get_package_share_directory("tf2_msgs")) / "msg" / "TFMessage.json"
+    hashes = json.loads(description.read_text())["type_hashes"]
+    tf = next(h for h in hashes if h["type_name"] == "tf2_msgs/msg/TFMessage")
+    assert tf["hash_string"] == (
+        "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087"
+    )
+
+
+def test_divergence_resets_are_counted(rclpy_context, monkeypatch):
+    """In process: a diverging step resets the arm to initial_positions, logged and counted."""
+    from wam_sim.sim_node import SimNode
+
+    node = SimNode()
+    try:
+        node.sim.reset([0.3, 0.4, -0.5, 1.2])
+        node.advance(node.command)
+        cycle = node.sim.cycle
+
+        def diverge(currents):
+            raise FloatingPointError("integration diverged at cycle 1")
+
+        monkeypatch.setattr(node.sim, "step", diverge)
+        node.advance(node.command)
+        assert node.timing["divergence_resets"] == 1
+        np.testing.assert_array_equal(node.sim.q, Q0)
+        assert node.sim.cycle == cycle  # the count goes on (sim time never runs backwards)
+    finally:
+        node.destroy_node()
