@@ -31,15 +31,17 @@ from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 INSTALL = Path(__file__).resolve().parents[1] / "install"
 
 
-def step_cost(sim: Simulator, currents: np.ndarray, steps: int) -> float:
-    """Median over 5 batches of the wall time of one step (s)."""
-    batches = []
+def step_cost(sim: Simulator, currents: np.ndarray, steps: int) -> tuple[float, float]:
+    """Medians over 5 batches of the wall time and of the CPU time of one step (s); on a shared
+    machine the CPU time is the step's own cost, the wall time adds waiting for a core."""
+    walls, cpus = [], []
     for _ in range(5):
-        start = time.perf_counter()
+        wall, cpu = time.perf_counter(), time.process_time()
         for _ in range(steps):
             sim.step(currents)
-        batches.append((time.perf_counter() - start) / steps)
-    return float(np.median(batches))
+        walls.append((time.perf_counter() - wall) / steps)
+        cpus.append((time.process_time() - cpu) / steps)
+    return float(np.median(walls)), float(np.median(cpus))
 
 
 def step_costs(steps: int) -> None:
@@ -62,9 +64,12 @@ def step_costs(steps: int) -> None:
         ("rigid dual walls (dumbbell, 8+3 N)", walls, pressing_currents(walls, [8.0, 3.0], Q_WALLS))
     )
     for name, sim, currents in cases:
-        cost = step_cost(sim, currents, steps)
-        share = cost / sim.config.period
-        print(f"step cost {name:36s} {cost * 1e6:7.1f} us  = {share:6.1%} of the period")
+        wall, cpu = step_cost(sim, currents, steps)
+        period = sim.config.period
+        print(
+            f"step cost {name:36s} CPU {cpu * 1e6:6.1f} us = {cpu / period:6.1%} of the period"
+            f" (wall {wall * 1e6:6.1f} us = {wall / period:6.1%})"
+        )
 
 
 def real_time_tracking(seconds: float) -> None:
