@@ -456,3 +456,18 @@ def test_divergence_resets_are_counted(rclpy_context, monkeypatch):
         assert node.sim.cycle == cycle  # the count goes on (sim time never runs backwards)
     finally:
         node.destroy_node()
+
+
+def test_live_command_timeout_and_read_only_parameters(start_node, ros_node, parameters):
+    start_node("wam_sim", "sim_node", *ARGS)  # waits indefinitely for a command
+    seen = Watcher(ros_node)
+    spin_until(ros_node, lambda: len(seen.cycles) >= 1)
+    (result,) = parameters.set("sim_node", command_timeout=0.05)
+    assert result.successful, result.reason
+    spin_until(ros_node, lambda: len(set(seen.cycles)) >= 4)  # now steps on the timeout
+    (result,) = parameters.set("sim_node", control_period=0.002)
+    assert not result.successful and "read-only" in result.reason
+    (result,) = parameters.set("sim_node", initial_positions=[0.0, 5.0, 0.0, 0.0])
+    assert not result.successful and "initial_positions" in result.reason
+    (descriptor,) = parameters.describe("sim_node", "control_period")
+    assert descriptor.read_only and descriptor.description.startswith("Control period")
