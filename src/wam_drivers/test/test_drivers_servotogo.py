@@ -18,8 +18,8 @@ from wam_drivers.servotogo import (
     counter_control_register,
     counter_data_register,
     dac_codes,
-    dac_volts,
     dac_register,
+    dac_volts,
 )
 
 SPAN = 1 << 24

@@ -187,7 +187,7 @@ def test_watchdog_zeroes_within_its_cycles_and_stays_off():
         run_cycle(driver, emulator, amplifiers, k, HOME, tau)
     held = []
     for k in range(3, 10):
-        _, currents = run_cycle(driver, emulator, amplifiers, k, HOME)
+        run_cycle(driver, emulator, amplifiers, k, HOME)
         driver.miss("timeout")
         held.append(bool(amplifiers.currents(emulator).any()))
     assert held == [True, True, True, False, False, False, False]

@@ -86,7 +86,8 @@ class MotorOutput:
             self.clamps["cable_limit"] += over & self._cable_binds
             self.clamps["dac_range"] += over & ~self._cable_binds
             currents = np.clip(currents, -self.current_limit, self.current_limit)
-        steps = np.clip(np.rint(currents / (self.gain * VOLTS_PER_CODE)), -MAX_NEGATIVE, MAX_POSITIVE)
+        steps = np.rint(currents / (self.gain * VOLTS_PER_CODE))
+        steps = np.clip(steps, -MAX_NEGATIVE, MAX_POSITIVE)
         # rounding may not step over a limit: the amplifier would clip what the driver reports
         outside = np.abs(steps) * VOLTS_PER_CODE * self.gain > self.current_limit
         steps -= np.sign(steps) * outside
