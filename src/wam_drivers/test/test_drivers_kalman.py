@@ -1,0 +1,197 @@
+"""Velocity estimators (thesis appendix C.2): discretization, gain, consistency with the model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from wam_description.rejections import InputError
+from wam_description.transmission import wam_transmission
+from wam_drivers.kalman import (
+    KinematicKalman,
+    discretize,
+    integrator_chain,
+    quantization_variance,
+    steady_state_gain,
+    thesis_variance,
+)
+from wam_drivers.polynomial_fit import PolynomialFit, end_point_weights
+from wam_drivers.stamps import StampOrder
+from wam_drivers.velocity_estimation import EstimatorSettings, JointVelocityEstimator
+
+T = 1e-3
+QUANTUM = 2 * math.pi / 4096
+R = QUANTUM**2 / 12
+
+
+def test_discretization_of_eq_c21_is_exact():
+    F, Qd = discretize(*integrator_chain(2), 7.0, T)
+    np.testing.assert_allclose(F, [[1, T], [0, 1]], atol=1e-15)
+    np.testing.assert_allclose(Qd, 7.0 * np.array([[T**3 / 3, T**2 / 2], [T**2 / 2, T]]), rtol=1e-9)
+
+
+def test_constant_acceleration_discretization():
+    F, Qd = discretize(*integrator_chain(3), 3.0, T)
+    np.testing.assert_allclose(F, [[1, T, T**2 / 2], [0, 1, T], [0, 0, 1]], atol=1e-15)
+    expected = [
+        [T**5 / 20, T**4 / 8, T**3 / 6],
+        [T**4 / 8, T**3 / 3, T**2 / 2],
+        [T**3 / 6, T**2 / 2, T],
+    ]
+    np.testing.assert_allclose(Qd, 3.0 * np.array(expected), rtol=1e-8)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(
+    order=st.sampled_from([2, 3]),
+    period=st.floats(1e-4, 1e-2),
+    intensity=st.floats(1e-2, 1e8),
+)
+def test_discretization_composes_over_two_periods(order, period, intensity):
+    """Two steps of T are one step of 2T: F₂ = F², Q₂ = F Q F^T + Q (property of the model)."""
+    A, B = integrator_chain(order)
+    F, Qd = discretize(A, B, intensity, period)
+    F2, Q2 = discretize(A, B, intensity, 2 * period)
+    np.testing.assert_allclose(F2, F @ F, rtol=1e-10, atol=1e-14)
+    np.testing.assert_allclose(Q2, F @ Qd @ F.T + Qd, rtol=1e-7, atol=1e-30)
+    assert np.all(np.linalg.eigvalsh(Qd) > -1e-12 * np.abs(Qd).max())
+
+
+def test_filter_gain_converges_to_the_riccati_gain():
+    kf = KinematicKalman(2, [1e4, 1e3], R, T)
+    for k in range(3000):
+        kf.step(np.array([0.01, -0.02]) * k)
+    gain = kf.gain
+    for channel, intensity in enumerate((1e4, 1e3)):
+        expected = steady_state_gain(2, intensity, R, T)
+        np.testing.assert_allclose(
+            gain[2 * channel : 2 * channel + 2, channel], expected, rtol=1e-6
+        )
+    # a real filter, not finite differencing (k = [1, 1/T]): the measurement is not trusted fully
+    assert gain[0, 0] < 0.98 and gain[2, 1] < 0.9 and gain[3, 1] * T < 0.8
+
+
+def test_printed_equations_taken_literally_degenerate_to_finite_differences():
+    """C.2.4 with [0, 1]^T and C.2.7's B_d = T Q [0, 1]^T [1, 0]: k -> [1, 1/T]."""
+    F = np.array([[1.0, T], [0.0, 1.0]])
+    Bd = T * 1e4 * np.array([[0.0, 0.0], [1.0, 0.0]])
+    H = np.array([[1.0, 0.0]])
+    P = np.eye(2)
+    for _ in range(3000):
+        P = F @ P @ F.T + Bd
+        k = P @ np.array([[0.0], [1.0]]) / (P[0, 1] + R)
+        P = (np.eye(2) - k @ H) @ P @ (np.eye(2) - k @ H).T + R * k @ k.T
+    np.testing.assert_allclose(k[:, 0] * [1.0, T], [1.0, 1.0], rtol=1e-3)
+    ours = steady_state_gain(2, 1e4, R, T)
+    assert ours[0] < 0.98
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_errors_match_the_filters_covariance_on_its_own_model(order):
+    """Simulate the model (Eqs. C.2.1-C.2.2 exactly discretized, uniform quantization error):
+    the estimation errors' covariance equals the filter's P and the errors are unbiased."""
+    rng = np.random.default_rng(1)
+    intensity = 1e4 if order == 2 else 1e6
+    A, B = integrator_chain(order)
+    F, Qd = discretize(A, B, intensity, T)
+    L = np.linalg.cholesky(Qd + 1e-30 * np.eye(order))
+    channels, steps = 12, 4000
+    kf = KinematicKalman(order, [intensity] * channels, R, T)
+    x = np.zeros((channels, order))
+    errors = []
+    for k in range(steps):
+        x = x @ F.T + rng.standard_normal((channels, order)) @ L.T
+        z = x[:, 0] + rng.uniform(-QUANTUM / 2, QUANTUM / 2, channels)
+        position, velocity = kf.step(z)
+        if k > 500:
+            errors.append(np.column_stack([position - x[:, 0], velocity - x[:, 1]]))
+    e = np.concatenate(errors)
+    empirical = np.cov(e.T)
+    P = kf.filter.P[:2, :2]
+    np.testing.assert_allclose(np.diag(empirical), np.diag(P), rtol=0.1)
+    assert np.all(np.abs(e.mean(axis=0)) < 0.1 * np.sqrt(np.diag(P)))
+
+
+def test_constant_acceleration_model_tracks_acceleration_without_lag():
+    kf = KinematicKalman(3, [1e5], R, T)
+    for k in range(2000):
+        t = k * T
+        _, v = kf.step(np.array([0.5 * 40.0 * t**2]))
+    assert abs(v[0] - 40.0 * (1999 * T)) < 1e-6
+
+
+def test_measurement_noise_choices():
+    assert quantization_variance(QUANTUM) == pytest.approx(QUANTUM**2 / 12)
+    assert thesis_variance(QUANTUM) == pytest.approx(4 * quantization_variance(QUANTUM))
+    # steady state depends on Q/R only: R x4 is Q /4
+    np.testing.assert_allclose(
+        steady_state_gain(2, 1e4, thesis_variance(QUANTUM), T),
+        steady_state_gain(2, 2.5e3, quantization_variance(QUANTUM), T),
+        rtol=1e-8,
+    )
+
+
+def test_rediscretizes_at_the_actual_period():
+    kf = KinematicKalman(2, [1e3], R, T)
+    kf.step(np.zeros(1))
+    kf.step(np.array([0.002]), period=2e-3)
+    np.testing.assert_allclose(kf.filter.F, [[1, 2e-3], [0, 1]])
+    np.testing.assert_allclose(kf.filter.Q, discretize(*integrator_chain(2), 1e3, 2e-3)[1])
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    window=st.integers(3, 40),
+    degree=st.integers(1, 2),
+    coeffs=st.lists(st.floats(-5, 5), min_size=3, max_size=3),
+)
+def test_polynomial_fit_is_exact_on_polynomials_of_its_degree(window, degree, coeffs):
+    c0, c1, c2 = coeffs
+    if degree == 1:
+        c2 = 0.0
+    fit = PolynomialFit(window, degree, T, 1)
+    for k in range(window + 5):
+        t = k * T
+        x, v = fit.step(np.array([c0 + c1 * t + c2 * t**2]))
+    assert v[0] == pytest.approx(c1 + 2 * c2 * t, abs=1e-6)
+    assert x[0] == pytest.approx(c0 + c1 * t + c2 * t**2, abs=1e-9)
+
+
+def test_polynomial_fit_rejects_a_window_too_short():
+    with pytest.raises(ValueError):
+        end_point_weights(2, 2, T)
+
+
+@pytest.mark.parametrize("estimator", ["kalman_cv", "kalman_ca", "polynomial_fit"])
+def test_joint_estimator_on_quantized_motion(estimator):
+    """Quantized joint ramps (J2/J3 through the differential): the velocity is unbiased and
+    less noisy than finite differences of the same measurements."""
+    tr = wam_transmission()
+    intensity = (1e2,) * 4 if estimator == "kalman_cv" else (1e5,) * 4
+    est = JointVelocityEstimator(tr, EstimatorSettings(estimator, intensity))
+    velocity = np.array([0.3, -0.2, 0.5, 1.0])
+    t = np.arange(2000) * T
+    q = np.array([0.1, 0.9, 0.2, 1.5]) + velocity * t[:, None]
+    counts = np.floor(tr.motor_positions(q) / tr.radians_per_count)
+    z = tr.joint_positions_from_counts(counts)
+    estimates = np.array([est.step(z[k], T)[1] for k in range(len(t))])[1000:]
+    fd = np.diff(z, axis=0)[999:] / T
+    np.testing.assert_allclose(estimates.mean(axis=0), velocity, atol=2e-3)
+    rms = np.sqrt(np.mean((estimates - velocity) ** 2, axis=0))
+    rms_fd = np.sqrt(np.mean((fd - velocity) ** 2, axis=0))
+    assert np.all(rms < 0.7 * rms_fd)
+
+
+def test_stamp_order():
+    order = StampOrder(max_gap=0.01)
+    assert order.check("s", 1.0) == math.inf  # first sample
+    assert order.check("s", 1.001) == pytest.approx(0.001)
+    for bad in (1.001, 1.0005, math.nan, math.inf):
+        with pytest.raises(InputError):
+            order.check("s", bad)
+    assert order.check("s", 2.0) == math.inf  # gap: restart
+    assert order.newest == 2.0

@@ -1,0 +1,189 @@
+"""Kalman filters for motor velocity from quantized encoder angles (thesis appendix C.2).
+
+The model of Eqs. C.2.1–C.2.2 (Bélanger et al.) is a chain of integrators driven by white
+noise: for ``order = 2`` the state is ``[x, v]`` (motor angle and velocity), ``ẋ = v``,
+``v̇ = w``, with ``w`` white of intensity (power spectral density) ``Q`` (rad²/s³), and the
+measurement ``y = x + e`` with the quantization error ``e``. ``order = 3`` adds the
+acceleration to the state and drives the jerk instead (a constant-acceleration model, our
+extension beyond the thesis).
+
+Discretization at the sample period ``T`` (exact, Van Loan's method): ``F = exp(A T)`` and
+``Q_d = ∫₀ᵀ exp(A s) B Q Bᵀ exp(Aᵀ s) ds``; for ``order = 2``
+
+    F = [[1, T], [0, 1]],   Q_d = Q [[T³/3, T²/2], [T²/2, T]],
+
+and the gain is the usual ``k = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹`` with ``H = [1, 0]``. The printed
+equations have index errors: C.2.4 projects ``P(t|t−1)`` on ``[0, 1]ᵀ`` instead of ``Hᵀ``
+(``k = P[:, 1] / (P[0, 1] + R)``), and C.2.7 writes ``B_d ≈ T Q [0, 1]ᵀ [1, 0]``, which is
+not even symmetric and puts no noise on the velocity; taken literally the filter's velocity
+gain tends to ``1/T``, i.e. finite differencing.
+
+Measurement noise: the thesis writes the quantization variance as "θ_m/3". The driver reports
+the centre of each count (``Transmission.joint_positions_from_counts``), so the error is
+uniform on ``[−q/2, q/2]`` with variance ``q²/12`` for the quantum ``q`` (our default,
+:func:`quantization_variance`); "θ_m/3" is read as ``θ_m²/3``, the variance of an error
+uniform on ``[−θ_m, θ_m]`` (four times larger; :func:`thesis_variance`). Taken literally,
+``θ_m/3`` is not a variance at all (its unit is rad, and its value depends on whether θ_m is
+in degrees or radians). The steady-state filter depends on ``Q/R`` only, so the two choices
+give the same family of filters, shifted by a factor 4 in ``Q``.
+
+The motors are independent, so :class:`KinematicKalman` runs one filter per channel, stacked
+into one ``filterpy.kalman.KalmanFilter`` with block-diagonal matrices (the same numbers as
+separate filters, one predict/update call per cycle).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import block_diag, expm, solve_discrete_are
+
+ORDERS = (2, 3)  # [x, v] (Eqs. C.2.1–C.2.2) and [x, v, a]
+INITIAL_SPREAD = 100.0  # initial derivative uncertainty, in σ_e / T^j
+
+
+def integrator_chain(order: int) -> tuple[NDArray, NDArray]:
+    """``(A, B)`` of ``order`` integrators, the last driven by the white noise (Eq. C.2.1)."""
+    if order not in ORDERS:
+        raise ValueError(f"order must be one of {ORDERS}, got {order}")
+    A = np.diag(np.ones(order - 1), 1)
+    B = np.zeros((order, 1))
+    B[-1, 0] = 1.0
+    return A, B
+
+
+def discretize(A: NDArray, B: NDArray, intensity: float, period: float) -> tuple[NDArray, NDArray]:
+    """Exact discretization ``(F, Q_d)`` of ``ẋ = A x + B w``, ``E[w(t) w(s)] = Q δ(t − s)``.
+
+    ``F = exp(A T)``; ``Q_d`` by Van Loan (1978), ``exp([[−A, B Bᵀ], [0, Aᵀ]] T) =
+    [[·, F⁻¹ Q_d/Q], [0, Fᵀ]]``, evaluated at unit intensity (``Q_d`` is linear in ``Q``, and
+    this keeps ``F`` and ``Q_d`` exact whatever the scale of ``Q``).
+    """
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = B @ B.T
+    M[n:, n:] = A.T
+    E = expm(M * period)
+    F = expm(A * period)
+    Qd = intensity * (F @ E[:n, n:])
+    return F, 0.5 * (Qd + Qd.T)
+
+
+def quantization_variance(quantum: float) -> float:
+    """Variance ``q²/12`` of an error uniform on ``[−q/2, q/2]`` (count centres reported)."""
+    return quantum**2 / 12.0
+
+
+def thesis_variance(quantum: float) -> float:
+    """The thesis' "θ_m/3" read as ``θ_m²/3``: an error uniform on ``[−θ_m, θ_m]``."""
+    return quantum**2 / 3.0
+
+
+MEASUREMENT_NOISE = {"quantization": quantization_variance, "thesis": thesis_variance}
+
+
+class KinematicKalman:
+    """Per-channel Kalman filters of an integrator chain (Eqs. C.2.1–C.2.2 for ``order = 2``).
+
+    Args:
+        order: 2 (position, velocity; white acceleration) or 3 (… acceleration; white jerk).
+        intensity: per channel, the white noise intensity ``Q`` (rad²/s³ for order 2,
+            rad²/s⁵ for order 3).
+        measurement_variance: per channel, ``R`` (rad²).
+        period: the nominal sample period ``T`` (s); :meth:`step` may pass the actual one.
+    """
+
+    def __init__(
+        self,
+        order: int,
+        intensity: ArrayLike,
+        measurement_variance: ArrayLike,
+        period: float,
+    ) -> None:
+        self.order = order
+        self.A, self.B = integrator_chain(order)
+        self.intensity = np.asarray(intensity, dtype=float)
+        self.channels = self.intensity.size
+        R = np.broadcast_to(np.asarray(measurement_variance, dtype=float), (self.channels,))
+        self.filter = KalmanFilter(dim_x=order * self.channels, dim_z=self.channels)
+        H1 = np.zeros((1, order))
+        H1[0, 0] = 1.0
+        self.filter.H = block_diag(*[H1] * self.channels)
+        self.filter.R = np.diag(R)
+        self._position = np.arange(self.channels) * order  # state index of each channel's x
+        self.period = math.nan
+        self.set_period(period)
+        self.initialized = False
+
+    def set_period(self, period: float) -> None:
+        """Rediscretize (F, Q_d) at ``period`` (s) if it differs from the current one."""
+        if period == self.period:
+            return
+        F1, Q1 = discretize(self.A, self.B, 1.0, period)
+        self.filter.F = block_diag(*[F1] * self.channels)
+        self.filter.Q = block_diag(*[q * Q1 for q in self.intensity])
+        self.period = period
+
+    def initialize(self, positions: ArrayLike, velocities: ArrayLike | None = None) -> None:
+        """Start at ``positions`` (and ``velocities``, default 0) with a wide covariance.
+
+        Position variance ``R``; the j-th derivative gets the standard deviation
+        ``INITIAL_SPREAD · σ_e / T^j``, so the first few samples decide.
+        """
+        f = self.filter
+        x = np.zeros(f.dim_x)
+        x[self._position] = positions
+        if velocities is not None:
+            x[self._position + 1] = velocities
+        f.x = x.reshape(-1, 1)
+        P = np.zeros((f.dim_x, f.dim_x))
+        for r, start in zip(np.diag(f.R), self._position, strict=True):
+            spread = [r] + [
+                r * (INITIAL_SPREAD / self.period**j) ** 2 for j in range(1, self.order)
+            ]
+            P[start : start + self.order, start : start + self.order] = np.diag(spread)
+        f.P = P
+        self.initialized = True
+
+    def reset(self) -> None:
+        """The next :meth:`step` re-initializes the filter at its measurement."""
+        self.initialized = False
+
+    def step(self, positions: NDArray, period: float | None = None) -> tuple[NDArray, NDArray]:
+        """One predict/update with the measured ``positions``; returns ``(x̂, v̂)`` per channel.
+
+        The first call initializes the filter at the measurement (zero velocity).
+        """
+        if not self.initialized:
+            self.initialize(positions)
+        else:
+            if period is not None:
+                self.set_period(period)
+            self.filter.predict()
+            self.filter.update(positions)
+        x = self.filter.x[:, 0]
+        return x[self._position], x[self._position + 1]
+
+    @property
+    def gain(self) -> NDArray:
+        """The last update's gain ``K`` (``order·channels × channels``)."""
+        return self.filter.K
+
+
+def steady_state_gain(
+    order: int, intensity: float, measurement_variance: float, period: float
+) -> NDArray:
+    """Steady-state Kalman gain of one channel, from the discrete algebraic Riccati equation.
+
+    ``P⁻ = F P⁻ Fᵀ − F P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹ H P⁻ Fᵀ + Q_d``, ``k = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹``.
+    """
+    A, B = integrator_chain(order)
+    F, Qd = discretize(A, B, intensity, period)
+    H = np.zeros((1, order))
+    H[0, 0] = 1.0
+    P = solve_discrete_are(F.T, H.T, Qd, np.array([[measurement_variance]]))
+    return (P @ H.T / (H @ P @ H.T + measurement_variance))[:, 0]
