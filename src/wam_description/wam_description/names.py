@@ -28,6 +28,8 @@ CALIBRATE_FORCE_SENSOR_SERVICE: Final = "wam/ft/calibrate"
 SIM_RESET_SERVICE: Final = "wam_sim/reset"
 SIM_SET_ENVIRONMENT_SERVICE: Final = "wam_sim/set_environment"
 SIM_SET_DISTURBANCES_SERVICE: Final = "wam_sim/set_disturbances"
+DRIVER_ENABLE_SERVICE: Final = "wam/driver/enable"  # std_srvs/SetBool: motor outputs on/off
+DRIVER_EMERGENCY_STOP_SERVICE: Final = "wam/driver/emergency_stop"  # std_srvs/Trigger, latched
 
 # --- Actions -------------------------------------------------------------------------
 EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "wam/execute_hybrid_trajectory"
