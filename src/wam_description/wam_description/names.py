@@ -39,10 +39,12 @@ ENCODER_COUNTS_TOPIC: Final = "wam/motors/encoder_counts"
 MOTOR_CURRENT_COMMAND_TOPIC: Final = "wam/motors/current_command"
 # --- Topics: joint level ---------------------------------------------------------------
 JOINT_STATES_TOPIC: Final = "wam/joint_states"
+JOINT_STATES_ESTIMATED_TOPIC: Final = "wam/joint_states_estimated"  # filtered q and q̇ (§C.2)
 JOINT_TORQUE_COMMAND_TOPIC: Final = "wam/joint_torque_command"
 # --- Topics: force sensor ----------------------------------------------------------------
 FT_RAW_TOPIC: Final = "wam/ft/raw"
 FT_COMPENSATED_TOPIC: Final = "wam/ft/compensated"
+FT_CONTACT_WRENCH_TOPIC: Final = "wam/ft/contact_wrench"  # on the probe, wam_base frame
 CLOCK_TOPIC: Final = "/clock"
 DIAGNOSTICS_TOPIC: Final = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, graph-wide
 # --- Topics: simulator ground truth (evaluation only, never used by controllers) ---------
