@@ -14,8 +14,13 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>wam_sim</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -21,5 +21,10 @@ setup(
         "ServoToGo/resolver motor I/O driver with simulated backend, Kalman joint velocity estimator, JR3 force node with gravity compensation and RLS payload calibration (thesis §4.5.1, appendix C)."
     ),
     license="Apache-2.0",
-    entry_points={"console_scripts": []},
+    entry_points={
+        "console_scripts": [
+            "stg_driver_node = wam_drivers.stg_driver_node:main",
+            "pose_sequence = wam_drivers.pose_sequence:entry_point",
+        ]
+    },
 )

@@ -1,0 +1,350 @@
+"""``stg_driver_node``: the ServoToGo card as the WAM's motion I/O on the ROS graph.
+
+The node translates messages, parameters, services and timing; the work is
+:class:`wam_drivers.stg_driver.StgDriver` on a :class:`wam_drivers.servotogo.ServoToGoCard`.
+Two backends run the same card code:
+
+* ``simulated`` (default): an emulated card (:mod:`wam_drivers.emulated_card`) whose
+  counters follow ``wam/motors/encoder_counts`` of ``sim_node``, and whose DAC outputs,
+  through the amplifier gain, are sent as ``wam/motors/current_command``. Lockstep: each
+  EncoderCounts of cycle k is one cycle; it is answered by exactly one MotorCurrentCommand of
+  cycle k, as soon as the torque command for k arrives (event-driven), or at once with zero
+  currents while the outputs are off, or, when no valid command has come ``command_timeout``
+  s after the sample (a low-rate check timer, not on the hot path), without it (a missed
+  cycle: the codes are held, and the watchdog counts it). A resent sample of an answered
+  cycle gets the answer again (its message may have been lost).
+* ``hardware``: the real card through /dev/port, cycles ``k`` on a ``control_period`` timer
+  (the DACs keep their output between cycles). Untested on a real card.
+
+Per cycle the node publishes ``wam/joint_states`` (``sensor_msgs/JointState``, stamped
+t_k = k T of the counts: positions from the homed counters; effort = the joint torques
+applied over the cycle that ended at t_k, after clamping and DAC quantization; no velocity:
+``velocity_estimator_node`` estimates it). It takes ``wam/joint_torque_command``
+(``JointTorqueCommand``, ``cycle`` = k of the joint state it answers, i.e. stamp / T).
+
+Safety: the outputs start disabled unless ``enable_outputs_on_start``; services
+``wam/driver/enable`` (``std_srvs/SetBool``) and ``wam/driver/emergency_stop``
+(``std_srvs/Trigger``, latched until re-enabled). Watchdog: ``watchdog_cycles`` consecutive
+missed cycles zero the currents; the fault is logged and reported on /diagnostics (level
+ERROR, published at once and then periodically) and the outputs stay off until re-enabled.
+Rejected input (counted on /diagnostics, never applied): torque commands of the wrong
+length, non-finite, beyond the motors' peak torque, of a stale or future cycle; encoder
+counts of the wrong size or width, or of an old cycle; bad parameters.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool, Trigger
+
+from wam_description import names
+from wam_description.model import shared_model
+from wam_description.node_support import (
+    log_interfaces,
+    publish_rejections_periodically,
+    run_node,
+)
+from wam_description.parameters import LiveParameters, Spec
+from wam_description.rejections import InputError, RejectionCounter
+from wam_description.transmission import wam_transmission
+from wam_description.validation import finite_vector
+from wam_drivers.emulated_card import EmulatedServoToGo, SimulatedAmplifiers
+from wam_drivers.homing import Homing
+from wam_drivers.motor_output import MotorOutput
+from wam_drivers.port_io import DevPort, PortAccessError
+from wam_drivers.safety import OutputSafety, OutputState
+from wam_drivers.servotogo import CardError, ServoToGoCard
+from wam_drivers.stg_driver import StgDriver
+from wam_interfaces.msg import EncoderCounts, JointTorqueCommand, MotorCurrentCommand
+
+NODE_NAME = "stg_driver_node"
+BACKENDS = ("simulated", "hardware")
+TIMEOUT_CHECK_PERIOD = 0.005  # s: resolution of the lockstep command timeout
+
+PARAMETERS: dict[str, Spec] = {
+    "backend": Spec(
+        "'simulated': emulated card fed by sim_node (lockstep); 'hardware': /dev/port",
+        choices=BACKENDS,
+        read_only=True,
+    ),
+    "card_base_address": Spec(
+        "card base address 0x200 + 0x20 i (decimal)", low=0x200, high=0x3E0, read_only=True
+    ),
+    "emulated_card_model": Spec("model (1 or 2) of the emulated card", 1, 2, read_only=True),
+    "port_device": Spec("port I/O device of the hardware backend", read_only=True),
+    "control_period": Spec(
+        "hardware backend: cycle period (s); stamps are t_k = k T", 1e-4, 0.1, read_only=True
+    ),
+    "home_positions": Spec(
+        "joint angles (rad) of the arm when the driver starts (homing)", read_only=True
+    ),
+    "amplifier_gain": Spec(
+        "amplifier gain (A/V), DAC volts to current", 0.01, 10.0, read_only=True
+    ),
+    "current_limit_fraction": Spec(
+        "currents are clamped to this fraction of the cable-limit currents", 0.01, 1.0
+    ),
+    "enable_outputs_on_start": Spec("outputs enabled at start-up", read_only=True),
+    "watchdog_cycles": Spec(
+        "consecutive cycles without a valid torque command that trip the watchdog", 1, 100000
+    ),
+    "command_timeout": Spec(
+        "lockstep: s to wait for a cycle's command before answering it without one (keep it "
+        "below sim_node's command_timeout)",
+        0.001,
+        10.0,
+    ),
+    "diagnostics_period": Spec(
+        "period (s) of the /diagnostics reports", 0.01, 60.0, read_only=True
+    ),
+}
+
+PUBLISHED = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+)
+RECEIVED = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+LEVELS = {
+    OutputState.ENABLED: DiagnosticStatus.OK,
+    OutputState.DISABLED: DiagnosticStatus.OK,
+    OutputState.EMERGENCY_STOP: DiagnosticStatus.ERROR,
+    OutputState.WATCHDOG_FAULT: DiagnosticStatus.ERROR,
+}
+
+
+class StgDriverNode(Node):
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.rejections = RejectionCounter()
+        self.transmission = wam_transmission()
+        self.wam = shared_model("pawn")
+        self.driver: StgDriver | None = None
+        self.params = LiveParameters(
+            self, "wam_drivers", NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        p = self.params
+        self.simulated = p["backend"] == "simulated"
+        self.period = float(p["control_period"])
+        self.driver = self._make_driver(p.values)
+        self.status = {}
+        self._make_messages()
+        self._make_interfaces(float(p["diagnostics_period"]))
+        self._sampled_at = time.monotonic()
+        self._reported_state = self.driver.safety.state
+        log_interfaces(self)
+        self.get_logger().info(
+            f"{p['backend']} ServoToGo Model {self.driver.card.model} at "
+            f"{p['card_base_address']:#x}; the first sample is taken as the home pose "
+            f"{list(p['home_positions'])} rad; outputs {self.driver.safety.state.value}, "
+            f"watchdog {p['watchdog_cycles']} cycles"
+        )
+
+    # --- parameters ----------------------------------------------------------------------
+    def _apply_parameters(self, values: dict[str, Any]) -> None:
+        home = finite_vector("parameter home_positions", values["home_positions"], 4)
+        if not self.wam.within_limits(home):
+            raise InputError(f"parameter home_positions: {home.tolist()} outside the joint limits")
+        if values["card_base_address"] % 0x20:
+            raise InputError("parameter card_base_address: must be 0x200 + 0x20 i")
+        if self.driver is None:
+            return  # start-up: the driver is built from these values
+        output = MotorOutput(
+            self.transmission, values["amplifier_gain"], values["current_limit_fraction"]
+        )
+        output.clamps = self.driver.output.clamps
+        self.driver.output = output
+        self.driver.safety.watchdog_cycles = int(values["watchdog_cycles"])
+
+    def _make_driver(self, p: dict[str, Any]) -> StgDriver:
+        base = int(p["card_base_address"])
+        if self.simulated:
+            self.emulator = EmulatedServoToGo(base, int(p["emulated_card_model"]))
+            self.amplifiers = SimulatedAmplifiers(float(p["amplifier_gain"]), 4)
+            io = self.emulator
+        else:
+            try:
+                io = DevPort(str(p["port_device"]))
+            except PortAccessError as err:
+                raise InputError(str(err)) from None
+        try:
+            return StgDriver(
+                ServoToGoCard(io, base, 4),
+                Homing(self.transmission, np.asarray(p["home_positions"], dtype=float)),
+                MotorOutput(self.transmission, p["amplifier_gain"], p["current_limit_fraction"]),
+                OutputSafety(int(p["watchdog_cycles"]), bool(p["enable_outputs_on_start"])),
+            )
+        except CardError as err:
+            raise InputError(str(err)) from None
+
+    # --- set-up --------------------------------------------------------------------------
+    def _make_messages(self) -> None:
+        self.state_msg = JointState(name=list(names.JOINT_NAMES))
+        self.current_msg = MotorCurrentCommand()
+        self.diagnostic = DiagnosticStatus(
+            name=f"{self.get_fully_qualified_name()}: outputs", hardware_id="wam"
+        )
+
+    def _make_interfaces(self, diagnostics_period: float) -> None:
+        pub = self.create_publisher
+        self.state_pub = pub(JointState, names.JOINT_STATES_TOPIC, PUBLISHED)
+        self.diagnostics_pub = pub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, 10)
+        self.create_subscription(
+            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self.on_command, RECEIVED
+        )
+        self.create_service(SetBool, names.DRIVER_ENABLE_SERVICE, self.on_enable)
+        self.create_service(Trigger, names.DRIVER_EMERGENCY_STOP_SERVICE, self.on_emergency_stop)
+        publish_rejections_periodically(
+            self, self.rejections, diagnostics_period, {"driver": self.status}
+        )
+        self.create_timer(diagnostics_period, self.publish_output_state)
+        if self.simulated:
+            self.current_pub = pub(
+                MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, PUBLISHED
+            )
+            self.create_subscription(
+                EncoderCounts, names.ENCODER_COUNTS_TOPIC, self.on_counts, RECEIVED
+            )
+            self.create_timer(TIMEOUT_CHECK_PERIOD, self.on_timeout_check)
+        else:
+            self._hardware_cycle = 0
+            self.create_timer(self.period, self.on_tick)
+
+    # --- diagnostics ---------------------------------------------------------------------
+    def publish_output_state(self) -> None:
+        """The output state (ERROR on a watchdog fault or emergency stop) and the counters."""
+        self.status.update(self.driver.status())
+        safety, status = self.driver.safety, self.diagnostic
+        status.level = LEVELS[safety.state]
+        status.message = safety.state.value + (f": {safety.fault}" if safety.fault else "")
+        status.values = [KeyValue(key=k, value=v) for k, v in self.status.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.diagnostics_pub.publish(msg)
+        self._reported_state = safety.state
+
+    def _report_state_change(self) -> None:
+        safety = self.driver.safety
+        if safety.state is self._reported_state:
+            return
+        if safety.state is OutputState.WATCHDOG_FAULT:
+            self.get_logger().error(f"watchdog tripped: {safety.fault}; currents zeroed")
+        self.publish_output_state()
+
+    def reject(self, kind: str, message: str) -> None:
+        total = self.rejections.count(kind)
+        self.get_logger().warning(f"rejected {kind} ({total} so far): {message}")
+
+    # --- cycles --------------------------------------------------------------------------
+    def stamp(self, cycle: int) -> Time:
+        ns = round(cycle * self.period * 1e9)
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def on_counts(self, msg: EncoderCounts) -> None:
+        driver = self.driver
+        if msg.cycle == driver.cycle:
+            if driver.answered:
+                self.current_pub.publish(self.current_msg)  # a resend: ours may be lost
+            return
+        try:
+            self._check_counts(msg)
+            self.emulator.feed_encoder_counts(msg.counts, msg.counter_bits)
+            positions = driver.sample(msg.cycle)
+        except InputError as err:
+            self.reject("encoder_counts", str(err))
+            return
+        self._sampled_at = time.monotonic()
+        self.publish_state(msg.header.stamp, positions)
+        self.answer()
+
+    def _check_counts(self, msg: EncoderCounts) -> None:
+        t = self.transmission
+        if len(msg.counts) != 4:
+            raise InputError(f"encoder counts: {len(msg.counts)} values, expected 4")
+        if msg.counter_bits != t.counter_bits or msg.counts_per_revolution != (
+            t.counts_per_revolution
+        ):
+            raise InputError(
+                f"encoder counts: {msg.counter_bits}-bit counters of "
+                f"{msg.counts_per_revolution} counts/rev, expected {t.counter_bits} and "
+                f"{t.counts_per_revolution}"
+            )
+        if min(msg.counts) < 0 or max(msg.counts) >= 1 << t.counter_bits:
+            raise InputError(f"encoder counts {list(msg.counts)} outside the counter range")
+
+    def on_tick(self) -> None:
+        """Hardware backend: one cycle per control period."""
+        cycle, self._hardware_cycle = self._hardware_cycle, self._hardware_cycle + 1
+        positions = self.driver.sample(cycle)
+        self._report_state_change()
+        self.publish_state(self.stamp(cycle), positions)
+
+    def publish_state(self, stamp: Time, positions: np.ndarray) -> None:
+        msg = self.state_msg
+        msg.header.stamp = stamp
+        msg.position = positions.tolist()
+        msg.effort = self.driver.effort.tolist()
+        self.state_pub.publish(msg)
+
+    def answer(self) -> None:
+        """Simulated backend: send the answered cycle's currents (the emulated amplifiers)."""
+        driver = self.driver
+        self._report_state_change()
+        if not self.simulated or not driver.answered:
+            return
+        msg = self.current_msg
+        msg.header.stamp = self.state_msg.header.stamp
+        msg.cycle = driver.cycle
+        msg.currents = self.amplifiers.currents(self.emulator).tolist()
+        self.current_pub.publish(msg)
+
+    def on_command(self, msg: JointTorqueCommand) -> None:
+        driver = self.driver
+        was_answered = driver.answered
+        try:
+            applied = driver.command(msg.cycle, msg.effort)
+        except InputError as err:
+            self.reject("joint_torque_command", str(err))
+            applied = False
+        if applied or (driver.answered and not was_answered):
+            self.answer()
+
+    def on_timeout_check(self) -> None:
+        driver = self.driver
+        waited = time.monotonic() - self._sampled_at
+        if driver.answered or waited < self.params["command_timeout"]:
+            return
+        driver.miss(f"no command for cycle {driver.cycle} within {waited:.3f} s")
+        self.answer()
+
+    # --- services ------------------------------------------------------------------------
+    def on_enable(self, request: SetBool.Request, response: SetBool.Response):
+        message = self.driver.safety.enable(bool(request.data))
+        if not request.data:
+            self.driver.outputs_off()
+            self.answer()
+        self.get_logger().info(message)
+        self.publish_output_state()
+        response.success, response.message = True, message
+        return response
+
+    def on_emergency_stop(self, request: Trigger.Request, response: Trigger.Response):
+        message = self.driver.safety.emergency_stop("service wam/driver/emergency_stop")
+        self.driver.outputs_off()
+        self.answer()
+        self.get_logger().error(message)
+        response.success, response.message = True, message
+        return response
+
+
+def main() -> None:
+    run_node(StgDriverNode, executor_factory=EventsExecutor)
