@@ -16,6 +16,8 @@ Run: ``python benchmarks/bench_jr3_calibration.py``.
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 
 from wam_description.model import shared_model
@@ -49,6 +51,10 @@ def drive(sim, controller, sequence, duration, sink=None) -> None:
             sink(q, sim.wrench)
         q_d, v_d = sequence.reference(sim.time)
         sim.step(tr.currents_for(controller.torques(sim.time, q, q_d, v_d)))
+
+
+def record(compensator: ForceCompensator, readings: list, q, raw) -> None:
+    readings.append(compensator.compensate(q, raw)[0])
 
 
 def make_sim() -> Simulator:
@@ -114,14 +120,8 @@ def main() -> None:
     for pose in poses:
         hold = PoseSequence(wam, sim.q, [pose], MOVE_TIME, DWELL_TIME)
         drive(sim, controller, hold, hold.duration - 0.5)
-        readings = []
-        drive(
-            sim,
-            controller,
-            hold,
-            0.5,
-            lambda q, raw: readings.append(compensator.compensate(q, raw)[0]),
-        )
+        readings: list[np.ndarray] = []
+        drive(sim, controller, hold, 0.5, partial(record, compensator, readings))
         errors.append(np.mean(readings, axis=0))
     errors = np.array(errors)
     print(f"compensated wrench at rest (mean of 0.5 s) at {len(poses)} random poses:")
@@ -129,7 +129,8 @@ def main() -> None:
     print("  sensor noise std:   ", np.array2string(noise, precision=4))
     ratio = np.abs(errors).max(axis=0) / noise
     print(
-        f"  worst |mean| / noise std: {ratio.max():.3f} ({'within' if ratio.max() <= 1 else 'beyond'} the noise)"
+        f"  worst |mean| / noise std: {ratio.max():.3f} "
+        f"({'within' if ratio.max() <= 1 else 'beyond'} the noise)"
     )
 
 

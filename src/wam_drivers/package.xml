@@ -14,6 +14,9 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>wam_interfaces</exec_depend>
   <exec_depend>wam_description</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <!-- filterpy: the PyPI package (requirements/), no rosdep key. -->
+  <exec_depend>python3-filterpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>

@@ -25,6 +25,8 @@ setup(
         "console_scripts": [
             "stg_driver_node = wam_drivers.stg_driver_node:main",
             "pose_sequence = wam_drivers.pose_sequence:entry_point",
+            "velocity_estimator_node = wam_drivers.velocity_estimator_node:main",
+            "jr3_node = wam_drivers.jr3_node:main",
         ]
     },
 )

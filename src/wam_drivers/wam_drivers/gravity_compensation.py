@@ -77,6 +77,7 @@ class ForceCompensator:
         self.frame_id = model.frame_id(names.SENSOR_FRAME)
         self.gravity = np.asarray(gravity, dtype=float)
         self.calibration = calibration
+        self.gravity_sensor = np.zeros(3)  # g_s of the last compensate()
 
     def sensor_placement(self, q: NDArray) -> pin.SE3:
         """Pose of the sensor frame in the base frame (``E`` and ``p``)."""
@@ -92,7 +93,7 @@ class ForceCompensator:
         frame, moment about the base origin)."""
         placement = self.sensor_placement(q)
         c = self.calibration
-        g_s = placement.rotation.T @ self.gravity
+        g_s = self.gravity_sensor = placement.rotation.T @ self.gravity
         compensated = raw - c.bias - gravity_wrench(g_s, c.mass, c.mass_com)
         contact = placement.act(pin.Force(compensated)).vector
         return compensated, contact

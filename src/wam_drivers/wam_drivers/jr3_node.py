@@ -1,0 +1,374 @@
+"""``jr3_node``: the JR3 wrench with the probe's weight and the sensor bias removed (§C.3).
+
+Subscribes ``wam/ft/raw`` (``WrenchStamped``, frame ``jr3_sensor``) and ``wam/joint_states``
+(the driver's measured angles). Each raw reading is paired with the joint state of the same
+stamp (within ``stamp_tolerance``; whichever arrives second triggers the output, so the node
+is event-driven) and published, with the raw reading's stamp, as
+
+* ``wam/ft/compensated`` (frame ``jr3_sensor``): ``w_raw − b − ŵ(E)``, Eq. C.3.1, the wrench
+  the environment applies to the probe, at the sensor origin;
+* ``wam/ft/contact_wrench`` (frame ``wam_base``): the same wrench in base axes with its
+  moment about the base origin, the sign and reference of the simulator's ground truth (the
+  force the surface exerts on the probe, acting at the contact point). With the dumbbell it
+  is the sum of the two contacts' wrenches (the sensor cannot tell them apart;
+  :func:`wam_drivers.gravity_compensation.split_two_contacts` splits it given the normals).
+
+The orientation ``E`` comes from the forward kinematics of the one WAM model. The payload
+(m, m·CoM) and bias come from ``calibration_file`` when it exists, else from the
+``default_*`` parameters (the thesis' values, zero bias; a warning says so).
+
+Service ``wam/ft/calibrate`` (``CalibrateForceSensor``): collects the readings taken while
+the arm is at rest (no joint faster than ``calibration.max_joint_speed`` over
+``calibration.still_window`` samples) as whoever moves the arm (e.g. ``pose_sequence``)
+moves it through poses, runs the RLS of :mod:`wam_drivers.calibration` until
+``min_samples`` are in and the poses excite every parameter (or the timeout), checks the
+conditioning and the fit, then applies the result and saves it to ``calibration_file``. A
+failed calibration changes nothing and says why. The service is served by a helper node
+(``<name>_calibration``, same namespace) spun in its own thread, because a service reply in
+rclpy must come from its callback while the 1 kHz readings keep flowing.
+
+Rejected and counted on /diagnostics: non-finite readings or angles, wrong lengths or joint
+names, a wrench in another frame, stamps not after the newest of their stream.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from wam_description import names
+from wam_description.model import shared_model
+from wam_description.node_support import (
+    log_interfaces,
+    publish_rejections_periodically,
+    run_node,
+    seconds,
+)
+from wam_description.parameters import LiveParameters, Spec
+from wam_description.reference import gravity, payload_names
+from wam_description.rejections import InputError, RejectionCounter
+from wam_description.validation import finite_vector
+from wam_drivers import calibration_file
+from wam_drivers.calibration import CalibrationError, PayloadCalibrator, Stillness
+from wam_drivers.gravity_compensation import ForceCompensator, PayloadCalibration
+from wam_drivers.stamps import StampOrder
+from wam_interfaces.srv import CalibrateForceSensor
+
+NODE_NAME = "jr3_node"
+PACKAGE = "wam_drivers"
+PUBLISHED = QoSProfile(
+    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+)
+RECEIVED = QoSProfile(
+    depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+)
+EXCITATION_CHECK_EVERY = 100  # samples between excitation checks once min_samples are in
+PARAMETERS = {
+    "payload": Spec(
+        "Probe on the sensor (the model's FK and names).", choices=payload_names(), read_only=True
+    ),
+    "calibration_file": Spec(
+        "YAML file of the payload/bias calibration, loaded at start and written by "
+        "wam/ft/calibrate; empty: $ROS_HOME/wam_drivers/jr3_calibration.yaml.",
+        read_only=True,
+    ),
+    "default_mass": Spec(
+        "Payload mass (kg) without a calibration file (Eq. C.3.2).", low=0.0, high=10.0
+    ),
+    "default_mass_com": Spec(
+        "m·CoM (kg·m, sensor frame) without a calibration file (Eqs. C.3.3-C.3.5).",
+        low=-1.0,
+        high=1.0,
+    ),
+    "default_bias": Spec(
+        "Sensor bias [f; τ] (N, N·m) without a calibration file.", low=-1000.0, high=1000.0
+    ),
+    "stamp_tolerance": Spec(
+        "A reading and a joint state pair when their stamps differ by at most this (s).",
+        low=0.0,
+        high=0.1,
+    ),
+    "noise_std": Spec(
+        "Per-axis noise std of the raw reading [f; τ] (N, N·m): calibration weights and fit check.",
+        low=1e-9,
+        high=100.0,
+    ),
+    "calibration.min_samples": Spec(
+        "Readings at rest needed (request 0).", low=20, high=10_000_000
+    ),
+    "calibration.timeout": Spec("Collection time limit (s) (request 0).", low=0.1, high=3600.0),
+    "calibration.max_condition": Spec(
+        "Largest accepted condition number of the scaled information matrix.", low=1.0, high=1e12
+    ),
+    "calibration.max_normalized_residual": Spec(
+        "Largest accepted RMS fit residual, in units of noise_std.", low=0.5, high=1000.0
+    ),
+    "calibration.still_window": Spec("Samples over which stillness is judged.", low=1, high=10_000),
+    "calibration.max_joint_speed": Spec(
+        "Readings count as at rest below this joint speed (rad/s).", low=0.0, high=10.0
+    ),
+    "diagnostics_period": Spec("Period (s) of the counts on /diagnostics.", low=0.01, high=3600.0),
+}
+
+
+def default_calibration_path() -> Path:
+    home = os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
+    return Path(home) / "wam_drivers" / "jr3_calibration.yaml"
+
+
+def _set_wrench(wrench: Wrench, values: np.ndarray) -> None:
+    f, t = wrench.force, wrench.torque
+    f.x, f.y, f.z, t.x, t.y, t.z = values.tolist()
+
+
+class Jr3Node(Node):
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME)
+        self.rejections = RejectionCounter()
+        self.status = {"published": 0, "unpaired_readings": 0, "calibration_samples": 0}
+        self.diagnostics_timer = None
+        self.compensator: ForceCompensator | None = None
+        self.params = LiveParameters(
+            self, PACKAGE, NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
+        )
+        self._load_calibration()
+        self._make_interfaces()
+        self._calibration_lock = threading.Lock()
+        self._calibrating = False
+        self._collected = threading.Event()
+        self._start_service_thread()
+        log_interfaces(self)
+
+    # --- set-up ------------------------------------------------------------------------
+    def _apply_parameters(self, values: dict[str, Any]) -> None:
+        noise = finite_vector("noise_std", values["noise_std"], 6)
+        defaults = PayloadCalibration(
+            values["default_mass"], values["default_mass_com"], values["default_bias"]
+        )
+        window = int(values["calibration.still_window"])
+        self.tolerance = float(values["stamp_tolerance"])
+        self.noise_std = noise
+        self.defaults = defaults
+        self.stillness = Stillness(window, float(values["calibration.max_joint_speed"]))
+        self.calibration_settings = {
+            k.split(".", 1)[1]: v for k, v in values.items() if k.startswith("calibration.")
+        }
+        if self.diagnostics_timer is not None:
+            self.diagnostics_timer.timer_period_ns = round(values["diagnostics_period"] * 1e9)
+
+    def _load_calibration(self) -> None:
+        payload = self.params["payload"]
+        self.calibration_path = Path(self.params["calibration_file"] or default_calibration_path())
+        if self.calibration_path.exists():
+            calibration = calibration_file.load(self.calibration_path, payload)  # InputError
+            self.get_logger().info(
+                f"payload calibration from {self.calibration_path}: m = {calibration.mass:.4f} "
+                f"kg, m·CoM = {np.round(calibration.mass_com, 6).tolist()} kg·m, "
+                f"bias = {np.round(calibration.bias, 4).tolist()}"
+            )
+        else:
+            calibration = self.defaults
+            self.get_logger().warning(
+                f"no calibration file {self.calibration_path}: using the default payload and "
+                "bias parameters (the bias is not compensated); call wam/ft/calibrate"
+            )
+        self.compensator = ForceCompensator(shared_model(payload), calibration, gravity())
+
+    def _make_interfaces(self) -> None:
+        self.compensated_msg = WrenchStamped()
+        self.compensated_msg.header.frame_id = names.SENSOR_FRAME
+        self.contact_msg = WrenchStamped()
+        self.contact_msg.header.frame_id = names.BASE_FRAME
+        pub = self.create_publisher
+        self.compensated_pub = pub(WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
+        self.contact_pub = pub(WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
+        self.create_subscription(WrenchStamped, names.FT_RAW_TOPIC, self.on_raw, RECEIVED)
+        self.create_subscription(
+            JointState, names.JOINT_STATES_TOPIC, self.on_joint_states, RECEIVED
+        )
+        self.raw_stamps, self.state_stamps = StampOrder(math.inf), StampOrder(math.inf)
+        self.q: np.ndarray | None = None
+        self.q_stamp = -math.inf
+        self.pending: tuple[np.ndarray, float, Any] | None = None  # raw reading awaiting q
+        self.diagnostics_timer = publish_rejections_periodically(
+            self, self.rejections, self.params["diagnostics_period"], {"jr3": self.status}
+        )
+
+    def _start_service_thread(self) -> None:
+        self.service_node = rclpy.create_node(
+            f"{self.get_name()}_calibration", namespace=self.get_namespace()
+        )
+        self.service_node.create_service(
+            CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, self.on_calibrate
+        )
+        log_interfaces(self.service_node)
+        self._service_executor = SingleThreadedExecutor()
+        self._service_executor.add_node(self.service_node)
+        self._stop = threading.Event()
+
+        def spin() -> None:
+            while not self._stop.is_set() and rclpy.ok():
+                self._service_executor.spin_once(timeout_sec=0.1)
+
+        self._service_thread = threading.Thread(target=spin, name="calibrate", daemon=True)
+        self._service_thread.start()
+
+    def destroy_node(self) -> None:
+        self._stop.set()
+        self._collected.set()
+        self._service_thread.join(timeout=2.0)
+        self._service_executor.shutdown(timeout_sec=1.0)
+        self.service_node.destroy_node()
+        super().destroy_node()
+
+    # --- readings ----------------------------------------------------------------------
+    def reject(self, kind: str, err: InputError) -> None:
+        total = self.rejections.count(kind)
+        self.get_logger().warning(
+            f"rejected {kind} ({total} so far): {err}", throttle_duration_sec=1.0
+        )
+
+    def on_joint_states(self, msg: JointState) -> None:
+        try:
+            q = finite_vector("joint_states.position", msg.position, len(names.JOINT_NAMES))
+            if msg.name and tuple(msg.name) != names.JOINT_NAMES:
+                raise InputError(
+                    f"joint_states.name: {list(msg.name)}, expected {names.JOINT_NAMES}"
+                )
+            stamp = seconds(msg.header.stamp)
+            self.state_stamps.check("joint_states", stamp)
+        except InputError as err:
+            self.reject("joint_states", err)
+            return
+        self.q, self.q_stamp = q, stamp
+        if self._calibrating:
+            self._still = self.stillness.still(q)
+        if self.pending is not None and abs(self.pending[1] - stamp) <= self.tolerance:
+            raw, _, header = self.pending
+            self.pending = None
+            self.process(raw, header)
+
+    def on_raw(self, msg: WrenchStamped) -> None:
+        w = msg.wrench
+        try:
+            if msg.header.frame_id not in ("", names.SENSOR_FRAME):
+                raise InputError(
+                    f"ft/raw.header.frame_id {msg.header.frame_id!r} is not {names.SENSOR_FRAME!r}"
+                )
+            raw = finite_vector(
+                "ft/raw.wrench",
+                [w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z],
+            )
+            stamp = seconds(msg.header.stamp)
+            self.raw_stamps.check("ft/raw", stamp)
+        except InputError as err:
+            self.reject("ft_raw", err)
+            return
+        if self.pending is not None:
+            self.status["unpaired_readings"] += 1
+            self.pending = None
+        if self.q is not None and abs(self.q_stamp - stamp) <= self.tolerance:
+            self.process(raw, msg.header)
+        else:
+            self.pending = (raw, stamp, msg.header)
+
+    def process(self, raw: np.ndarray, header) -> None:
+        compensated, contact = self.compensator.compensate(self.q, raw)
+        for msg, values, pub in (
+            (self.compensated_msg, compensated, self.compensated_pub),
+            (self.contact_msg, contact, self.contact_pub),
+        ):
+            msg.header.stamp = header.stamp
+            _set_wrench(msg.wrench, values)
+            pub.publish(msg)
+        self.status["published"] += 1
+        if self._calibrating and self._still:
+            self._add_calibration_sample(raw)
+
+    # --- calibration -------------------------------------------------------------------
+    def _add_calibration_sample(self, raw: np.ndarray) -> None:
+        with self._calibration_lock:
+            if not self._calibrating:
+                return
+            calibrator = self.calibrator
+            calibrator.add(self.compensator.gravity_sensor, raw)
+            self.status["calibration_samples"] = n = calibrator.samples
+            check = n >= self._target and n % EXCITATION_CHECK_EVERY == 0
+            if check and calibrator.excitation()[0] <= calibrator.max_condition:
+                self._collected.set()
+
+    def on_calibrate(self, request, response):
+        s = self.calibration_settings
+        min_samples = int(request.min_samples or s["min_samples"])
+        timeout = float(request.timeout or s["timeout"])
+        response.success = False
+        if not (math.isfinite(request.timeout) and request.timeout >= 0.0):
+            self.rejections.count("calibrate_request")
+            response.message = f"timeout {request.timeout} must be a finite number >= 0"
+            return response
+        with self._calibration_lock:
+            if self._calibrating:
+                self.rejections.count("calibrate_request")
+                response.message = "a calibration is already running"
+                return response
+            self.calibrator = PayloadCalibrator(
+                self.noise_std, float(s["max_condition"]), float(s["max_normalized_residual"])
+            )
+            self._target = min_samples
+            self._collected.clear()
+            self.stillness.reset()
+            self._still = False
+            self._calibrating = True
+        self.get_logger().info(
+            f"calibrating: collecting {min_samples} readings at rest (timeout {timeout:g} s)"
+        )
+        self._collected.wait(timeout)
+        with self._calibration_lock:
+            self._calibrating = False
+        return self._finish(self.calibrator, min_samples, response)
+
+    def _finish(self, calibrator: PayloadCalibrator, min_samples: int, response):
+        response.samples = calibrator.samples
+        try:
+            result = calibrator.result(min_samples)
+        except CalibrationError as err:
+            response.message = f"calibration failed: {err}"
+            self.get_logger().error(response.message)
+            return response
+        c = result.calibration
+        try:
+            calibration_file.save(self.calibration_path, result, self.params["payload"])
+            saved = f"saved to {self.calibration_path}"
+        except OSError as err:
+            saved = f"NOT saved ({err})"
+        self.compensator.calibration = c
+        response.success = True
+        response.mass = c.mass
+        response.mass_com = Vector3(x=c.mass_com[0], y=c.mass_com[1], z=c.mass_com[2])
+        _set_wrench(response.bias, c.bias)
+        response.residual = float(np.sqrt(np.mean(result.residual_rms**2)))
+        response.residual_rms = result.residual_rms.tolist()
+        response.condition_number = float(result.condition_number)
+        response.message = (
+            f"m = {c.mass:.5f} kg, m·CoM = {np.round(c.mass_com, 6).tolist()} kg·m from "
+            f"{result.samples} readings at rest, residual {result.normalized_residual:.2f} "
+            f"sigma, condition {result.condition_number:.3g}; {saved}"
+        )
+        self.get_logger().info(response.message)
+        return response
+
+
+def main() -> None:
+    run_node(Jr3Node, executor_factory=EventsExecutor)
