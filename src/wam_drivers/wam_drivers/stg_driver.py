@@ -38,6 +38,7 @@ class StgDriver:
         self._amplifiers_on = False
         self.codes = output.zero_codes.copy()
         self.cycle: int | None = None
+        self._last_off_cycle = -1  # last cycle sampled (and answered) with the outputs off
         self.answered = True
         self.applied = np.zeros(output.size)  # joint torques of the codes last written
         self.effort = self.applied.copy()  # applied over the cycle that ended at t_k
@@ -56,6 +57,7 @@ class StgDriver:
         self.effort = self.applied.copy()
         self.counts["cycles"] += 1
         if not self.safety.outputs_on:
+            self._last_off_cycle = cycle
             self._write_off()
         return positions
 
@@ -65,10 +67,11 @@ class StgDriver:
 
         Raises :class:`InputError` for a stale or future cycle and for invalid torques (an
         invalid command for the waiting cycle answers it as missed first). With the outputs
-        off, commands are ignored (counted) and False returned.
+        off, or for a cycle that was sampled while they were off, commands are ignored
+        (counted) and False returned.
         """
-        if not self.safety.outputs_on:
-            self.counts["ignored_while_off"] += 1
+        if not self.safety.outputs_on or cycle <= self._last_off_cycle:
+            self.counts["ignored_while_off"] += 1  # incl. late answers to cycles sampled off
             return False
         waiting = self.cycle if not self.answered else None
         if waiting is None or cycle < waiting:
