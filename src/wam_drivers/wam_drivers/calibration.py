@@ -78,22 +78,32 @@ class Stillness:
 
 
 class RecursiveLeastSquares:
-    """Weighted RLS for ``y = Φ θ + e``, ``cov(e) = diag(σ²)``, one vector sample at a time.
+    """Weighted RLS for ``y = Φ θ + e``, ``cov(e) = Σ = diag(σ²)``, one vector sample at a time.
 
-    ``K = P Φᵀ (Σ + Φ P Φᵀ)⁻¹``, ``θ ← θ + K (y − Φ θ)``, ``P ← (I − K Φ) P``.
+    Information form: ``J ← J + Φᵀ Σ⁻¹ Φ``, ``h ← h + Φᵀ Σ⁻¹ y``, ``θ = J⁻¹ h`` with the prior
+    ``J₀ = I / initial_covariance``. Algebraically the covariance-form update ``K = P Φᵀ
+    (Σ + Φ P Φᵀ)⁻¹``, ``θ ← θ + K (y − Φ θ)``, ``P ← (I − K Φ) P`` with ``P = J⁻¹``, but
+    without its cancellation when one sample shrinks ``P`` by many orders of magnitude (a
+    1e6 prior against torque weights of 1/(2 mN·m)²).
     """
 
     def __init__(self, n: int, noise_std: NDArray, initial_covariance: float) -> None:
+        self.weights = np.asarray(noise_std, dtype=float) ** -2
+        self.prior = np.eye(n) / initial_covariance
+        self.information = np.zeros((n, n))  # Σ Φᵀ W Φ
+        self._h = np.zeros(n)
         self.theta = np.zeros(n)
-        self.P = np.eye(n) * initial_covariance
-        self.noise_variance = np.diag(np.asarray(noise_std, dtype=float) ** 2)
+
+    @property
+    def covariance(self) -> NDArray:
+        """The estimate's covariance ``(J₀ + Σ Φᵀ W Φ)⁻¹``."""
+        return np.linalg.inv(self.prior + self.information)
 
     def update(self, Phi: NDArray, y: NDArray) -> NDArray:
-        PPhiT = self.P @ Phi.T
-        K = np.linalg.solve(self.noise_variance + Phi @ PPhiT, PPhiT.T).T
-        self.theta = self.theta + K @ (y - Phi @ self.theta)
-        self.P = self.P - K @ PPhiT.T
-        self.P = 0.5 * (self.P + self.P.T)
+        weighted = Phi.T * self.weights
+        self.information += weighted @ Phi
+        self._h += weighted @ y
+        self.theta = np.linalg.solve(self.prior + self.information, self._h)
         return self.theta
 
 
@@ -134,8 +144,6 @@ class PayloadCalibrator:
 
     def clear(self) -> None:
         self.rls = RecursiveLeastSquares(N_PARAMETERS, self.noise_std, INITIAL_COVARIANCE)
-        self.information = np.zeros((N_PARAMETERS, N_PARAMETERS))
-        self._weights = np.diag(self.noise_std**-2)
         self._gravity: list[NDArray] = []
         self._readings: list[NDArray] = []
         self._history: list[NDArray] = []
@@ -145,21 +153,20 @@ class PayloadCalibrator:
         return len(self._readings)
 
     def add(self, gravity_sensor: NDArray, reading: NDArray) -> None:
-        Phi = regressor(gravity_sensor)
-        self._history.append(self.rls.update(Phi, reading))
-        self.information += Phi.T @ self._weights @ Phi
+        self._history.append(self.rls.update(regressor(gravity_sensor), reading))
         self._gravity.append(np.array(gravity_sensor, dtype=float))
         self._readings.append(np.array(reading, dtype=float))
 
     def excitation(self) -> tuple[float, NDArray]:
         """Condition number of the Jacobi-scaled information matrix and its weakest direction
         (a unit vector over :data:`PARAMETER_NAMES`)."""
-        d = np.sqrt(np.diag(self.information))
+        information = self.rls.information
+        d = np.sqrt(np.diag(information))
         if np.any(d == 0.0):
             weakest = np.zeros(N_PARAMETERS)
             weakest[int(np.argmin(d))] = 1.0
             return np.inf, weakest
-        eigenvalues, vectors = np.linalg.eigh(self.information / np.outer(d, d))
+        eigenvalues, vectors = np.linalg.eigh(information / np.outer(d, d))
         low = max(eigenvalues[0], 0.0)
         return (np.inf if low == 0.0 else eigenvalues[-1] / low), vectors[:, 0]
 
