@@ -30,6 +30,7 @@ from scipy.ndimage import gaussian_filter1d
 from wam_description.transmission import wam_transmission
 from wam_drivers.kalman import KinematicKalman, quantization_variance, thesis_variance
 from wam_drivers.polynomial_fit import PolynomialFit
+from wam_drivers.velocity_estimation import EstimatorSettings, JointVelocityEstimator
 
 PERIOD = 1e-3
 DURATION = 3.0
@@ -144,6 +145,22 @@ def kalman(order: int, intensity: float, variance: float):
     return at_motors(lambda: KinematicKalman(order, [intensity] * 4, variance, PERIOD))
 
 
+def default_estimator(z: np.ndarray) -> np.ndarray:
+    """The node's default (EstimatorSettings(), the values of config/wam_drivers.yaml)."""
+    estimator = JointVelocityEstimator(wam_transmission(), EstimatorSettings())
+    return np.array([estimator.step(row, PERIOD)[1] for row in z])
+
+
+def at_joints(order: int, intensity: float, variance: float):
+    """The same filter on the joint angles (R and Q mapped through m2jp, diagonal part)."""
+    scale = np.sum(wam_transmission().m2jp ** 2, axis=1)
+
+    def run(z):
+        return run_causal(KinematicKalman(order, intensity * scale, variance * scale, PERIOD), z)
+
+    return run
+
+
 def main() -> None:
     quantum = wam_transmission().radians_per_count
     fd = Result("finite differences", finite_differences)
@@ -172,12 +189,30 @@ def main() -> None:
                 at_motors(lambda w=window, d=degree: PolynomialFit(w, d, PERIOD, 4)),
             )
             print(r.row(fd))
+    print("-- filter per motor vs per joint (KF-CA Q=1e5, R = q^2/12)")
+    variance = quantization_variance(quantum)
+    print(Result("  per motor, then m2jp (the node)", kalman(3, 1e5, variance)).row(fd))
+    print(Result("  per joint (R, Q mapped)", at_joints(3, 1e5, variance)).row(fd))
     print("-- offline zero-phase Gaussian derivative (non-causal), sigma in samples")
     offline = []
-    for sigma in (2, 4, 6, 8, 12, 16, 32):
+    for sigma in (2, 3, 4, 6, 8, 12, 16, 32):
         r = Result(f"  Gaussian sigma {sigma}", gaussian_offline(sigma), causal=False)
         offline.append(r)
         print(r.row(fd))
+    default = Result(f"default: {EstimatorSettings().estimator}", default_estimator)
+    best_sine = min(r.rms_sine for r in offline)
+    best_step = min(r.rms_step for r in offline)
+    print("== default estimator (config/wam_drivers.yaml)")
+    print(default.row(fd))
+    print(
+        f"target RMS >= 1.5x below finite differences: sine {fd.rms_sine / default.rms_sine:.2f}x,"
+        f" step {fd.rms_step / default.rms_step:.2f}x; lag at 1 Hz {default.lag * 1e3:.3f} ms "
+        "(target < 2 ms)"
+    )
+    print(
+        f"goal RMS within 2x of the best offline Gaussian: sine "
+        f"{default.rms_sine / best_sine:.2f}x, step {default.rms_step / best_step:.2f}x"
+    )
 
 
 if __name__ == "__main__":

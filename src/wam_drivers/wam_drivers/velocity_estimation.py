@@ -6,7 +6,10 @@ angles ``q`` are mapped back to motor angles ``m = j2mp q`` (count centres, exac
 estimator per motor filters them, and the estimates go back through ``q = m2jp m``: each
 filter then sees the white, uniform quantization error it models (R = q²/12 per motor),
 where a joint-level filter would see a mixture of two motors' errors, correlated between J2
-and J3. ``benchmarks/bench_estimator.py`` measures both.
+and J3. ``benchmarks/bench_estimator.py`` measures both: with the same Q/R on every motor the
+two are the same linear operator (identical gains commute with ``m2jp``) and give identical
+numbers; they differ once motors get their own Q, which only the per-motor form models
+consistently.
 
 Estimators (:data:`ESTIMATORS`):
 
