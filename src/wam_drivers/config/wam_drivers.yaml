@@ -28,7 +28,7 @@ stg_driver_node:
     watchdog_cycles: 10
     # Lockstep: a cycle whose command has not arrived after this time (s) is answered
     # without it (a missed cycle), so a dead controller cannot stall the simulation.
-    command_timeout: 0.05
+    command_timeout: 0.1
     # Period (s) of the driver status and rejection counts on /diagnostics.
     diagnostics_period: 1.0
 

@@ -197,3 +197,26 @@ def test_watchdog_zeroes_within_its_cycles_and_stays_off():
     run_cycle(driver, emulator, amplifiers, 10, HOME, tau)
     assert amplifiers.currents(emulator).any()
     assert driver.status()["watchdog_trips"] == "1"
+
+
+def test_dev_port_backend_reads_and_writes_bytes_at_port_offsets(tmp_path):
+    """/dev/port semantics on a plain file: one byte per port, words little-endian."""
+    from wam_drivers.port_io import DevPort, PortAccessError
+    from wam_drivers.servotogo import CardError
+
+    image = tmp_path / "port"
+    image.write_bytes(bytes(0x800))
+    io = DevPort(str(image))
+    io.outw(0x1ABC, 0x210)
+    io.outb(0x7F, 0x603)
+    assert (io.inb(0x210), io.inb(0x211), io.inw(0x210), io.inb(0x603)) == (
+        0xBC,
+        0x1A,
+        0x1ABC,
+        0x7F,
+    )
+    with pytest.raises(CardError, match="no ServoToGo card at 0x200"):
+        ServoToGoCard(io, 0x200, 4).initialize()  # BRDTST reads 0x7f: no serial sequence
+    io.close()
+    with pytest.raises(PortAccessError, match="CAP_SYS_RAWIO"):
+        DevPort(str(tmp_path / "missing"))
