@@ -377,3 +377,28 @@ def test_parameters_live_refused_and_at_start_up(start_node, ros_node, parameter
     lines = [line for line in output.splitlines() if line.strip()]
     assert lines[-1].startswith("error: parameter home_positions")
     assert "Traceback" not in output
+
+
+def test_pose_sequence_drives_the_arm_through_poses_via_the_driver(
+    start_node, run_executable, tmp_path
+):
+    start_node("wam_sim", "sim_node")
+    driver = start_node("wam_drivers", "stg_driver_node")
+    poses = "0.1 0.9 0.2 1.5; 0.0 0.6 -0.4 1.2"
+    result = run_executable(
+        "wam_drivers",
+        "pose_sequence",
+        *("--poses", poses, "--move-time", "0.8", "--dwell-time", "0.4"),
+        *("--output-dir", str(tmp_path)),
+        timeout=120.0,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "outputs enabled" in result.stdout and "outputs disabled" in result.stdout
+    errors = [
+        float(line.split("= ")[1].split()[0])
+        for line in result.stdout.splitlines()
+        if "max |q" in line
+    ]
+    assert len(errors) == 2 and max(errors) < 5.0  # mrad at the end of each dwell
+    assert (tmp_path / "pose_sequence.png").is_file()
+    assert "watchdog tripped" not in driver.output()
