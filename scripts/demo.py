@@ -11,6 +11,7 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 from wam_description.node_process import NodeProcess, installed_executable
@@ -33,14 +34,34 @@ EXAMPLES = [
     ("wam_sim", "sim_figures", "simulator: gravity swing and rigid plane contact"),
     ("wam_sim", "closed_loop_example", "sim_node driven over DDS by a controller process"),
 ]
+# Runs that bring their own simulator, each in its own namespace so that its lockstep loop
+# does not meet the examples' sim_node: (namespace, nodes, examples), an example being
+# (package, executable, extra arguments, what it shows).
+NAMESPACED = [
+    (
+        "/demo_drivers",
+        [("wam_sim", "sim_node"), ("wam_drivers", "stg_driver_node")],
+        [
+            (
+                "wam_drivers",
+                "pose_sequence",
+                ["--move-time", "1.0", "--dwell-time", "0.5"],
+                "drivers: the arm through the calibration poses via stg_driver_node",
+            ),
+        ],
+    ),
+]
 
 
-def run_example(package: str, executable: str, output_dir: Path, log_dir: Path) -> bool:
+def run_example(
+    package: str, executable: str, output_dir: Path, log_dir: Path, extra: Sequence[str] = ()
+) -> bool:
     log = log_dir / f"{package}.{executable}.log"
     command = [
         str(installed_executable(INSTALL, package, executable)),
         "--output-dir",
         str(output_dir),
+        *extra,
     ]
     started = time.monotonic()
     with log.open("w") as out:
@@ -66,6 +87,17 @@ def main() -> int:
     finally:
         for node in nodes:
             node.stop()
+    for namespace, stage_nodes, examples in NAMESPACED:
+        in_namespace = ["--ros-args", "-r", f"__ns:={namespace}"]
+        nodes = [NodeProcess(INSTALL, p, e, in_namespace, log_dir) for p, e in stage_nodes]
+        try:
+            for package, executable, extra, what in examples:
+                print(f"- {what}")
+                output = run_dir / package
+                ok &= run_example(package, executable, output, log_dir, [*extra, *in_namespace])
+        finally:
+            for node in nodes:
+                node.stop()
     figures = sorted(run_dir.rglob("*.png"))
     print(f"demo: {len(figures)} figures saved:")
     for figure in figures:

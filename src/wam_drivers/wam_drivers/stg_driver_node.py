@@ -72,39 +72,52 @@ TIMEOUT_CHECK_PERIOD = 0.005  # s: resolution of the lockstep command timeout
 
 PARAMETERS: dict[str, Spec] = {
     "backend": Spec(
-        "'simulated': emulated card fed by sim_node (lockstep); 'hardware': /dev/port",
+        "simulated: the emulated card fed by sim_node, in lockstep; hardware: the real card "
+        "through port_device (untested on a real card).",
         choices=BACKENDS,
         read_only=True,
     ),
     "card_base_address": Spec(
-        "card base address 0x200 + 0x20 i (decimal)", low=0x200, high=0x3E0, read_only=True
+        "Card base address set by its jumpers, 0x200 + 0x20 i (decimal: 512 = 0x200).",
+        low=0x200,
+        high=0x3E0,
+        read_only=True,
     ),
-    "emulated_card_model": Spec("model (1 or 2) of the emulated card", 1, 2, read_only=True),
-    "port_device": Spec("port I/O device of the hardware backend", read_only=True),
+    "emulated_card_model": Spec("Model (1 or 2) of the emulated card.", 1, 2, read_only=True),
+    "port_device": Spec("Port I/O device of the hardware backend.", read_only=True),
     "control_period": Spec(
-        "hardware backend: cycle period (s); stamps are t_k = k T", 1e-4, 0.1, read_only=True
+        "Hardware backend: cycle period T (s); joint states are stamped t_k = k T.",
+        1e-4,
+        0.1,
+        read_only=True,
     ),
     "home_positions": Spec(
-        "joint angles (rad) of the arm when the driver starts (homing)", read_only=True
+        "Joint angles (rad) of the arm when the driver starts: the first sample is homed "
+        "there (the counters are incremental).",
+        read_only=True,
     ),
     "amplifier_gain": Spec(
-        "amplifier gain (A/V), DAC volts to current", 0.01, 10.0, read_only=True
+        "Amplifier gain (A/V) from DAC volts to motor current.", 0.01, 10.0, read_only=True
     ),
     "current_limit_fraction": Spec(
-        "currents are clamped to this fraction of the cable-limit currents", 0.01, 1.0
+        "Motor currents are clamped to this fraction of the cable-limit currents.", 0.01, 1.0
     ),
-    "enable_outputs_on_start": Spec("outputs enabled at start-up", read_only=True),
+    "enable_outputs_on_start": Spec(
+        "Outputs enabled at start-up (else: wam/driver/enable).", read_only=True
+    ),
     "watchdog_cycles": Spec(
-        "consecutive cycles without a valid torque command that trip the watchdog", 1, 100000
+        "Consecutive cycles without a fresh, valid torque command that trip the watchdog.",
+        1,
+        100000,
     ),
     "command_timeout": Spec(
-        "lockstep: s to wait for a cycle's command before answering it without one (keep it "
-        "below sim_node's command_timeout)",
+        "Lockstep: time (s) a cycle waits for its command before it is answered without one; "
+        "keep it below sim_node's command_timeout.",
         0.001,
         10.0,
     ),
     "diagnostics_period": Spec(
-        "period (s) of the /diagnostics reports", 0.01, 60.0, read_only=True
+        "Period (s) of the output state and counts on /diagnostics.", 0.01, 60.0, read_only=True
     ),
 }
 
