@@ -46,6 +46,7 @@ def measured(k: int) -> list[float]:
 class Client:
     def __init__(self, node) -> None:
         self.node = node
+        self.k = 0  # the newest sample index sent
         self.out: dict[int, JointState] = {}  # by sample index
         self.rejected: dict[str, int] = {}
         self.status: dict[str, str] = {}
@@ -74,6 +75,7 @@ class Client:
         self.pub.publish(msg)
 
     def exchange(self, k: int, position=None) -> JointState:
+        self.k = k
         self.send(k, measured(k) if position is None else position)
         spin_until(self.node, lambda: k in self.out, what=f"the estimate of sample {k}")
         return self.out[k]
@@ -84,17 +86,19 @@ def client(start_node, ros_node) -> Client:
     start_node("wam_drivers", "velocity_estimator_node")
     c = Client(ros_node)
     spin_until(ros_node, lambda: c.pub.get_subscription_count() > 0, what="the node")
-    # first samples may be lost before discovery completes: resend until one is answered
+    # samples may be lost before discovery completes: send new ones until one is answered
     end = time.monotonic() + 20
     while not c.out and time.monotonic() < end:
-        c.send(0, measured(0))
+        c.k += 1
+        c.send(c.k, measured(c.k))
         rclpy.spin_once(ros_node, timeout_sec=0.05)
     assert c.out, "no estimate within 20 s"
+    spin_until(ros_node, lambda: c.k in c.out, what="the last warm-up sample")
     return c
 
 
 def test_estimates_quantized_joint_ramps_with_the_input_stamps(client):
-    for k in range(1, 800):
+    for k in range(client.k + 1, 800):
         out = client.exchange(k)
     assert seconds(out.header.stamp) == pytest.approx(799 * T, abs=1e-12)
     assert list(out.name) == list(names.JOINT_NAMES)
@@ -105,27 +109,28 @@ def test_estimates_quantized_joint_ramps_with_the_input_stamps(client):
 
 
 def test_bad_input_is_rejected_and_counted(client):
-    for k in range(1, 20):
+    b = client.k + 20  # sample indices after the warm-up
+    for k in range(client.k + 1, b):
         client.exchange(k)
     published = len(client.out)
-    client.send(20, [0.1, 0.2, 0.3])  # wrong length
-    client.send(21, [0.1, float("nan"), 0.3, 0.4])  # not finite
-    client.send(22, measured(22), names_=("a", "b", "c", "d"))  # wrong joints
-    client.send(19, measured(19))  # repeated stamp
-    client.send(10, measured(10))  # stale, out of order
-    client.exchange(23)  # a good sample still goes through
+    client.send(b, [0.1, 0.2, 0.3])  # wrong length
+    client.send(b + 1, [0.1, float("nan"), 0.3, 0.4])  # not finite
+    client.send(b + 2, measured(b + 2), names_=("a", "b", "c", "d"))  # wrong joints
+    client.send(b - 1, measured(b - 1))  # repeated stamp
+    client.send(b - 10, measured(b - 10))  # stale, out of order
+    client.exchange(b + 3)  # a good sample still goes through
     spin_until(
         client.node,
         lambda: client.rejected.get("rejected.joint_states") == 5,
         what="5 rejections on /diagnostics",
     )
     assert len(client.out) == published + 1
-    assert not any(k in client.out for k in (20, 21, 22))
-    np.testing.assert_allclose(client.out[23].velocity, VELOCITY, atol=0.15)
+    assert not any(k in client.out for k in (b, b + 1, b + 2))
+    np.testing.assert_allclose(client.out[b + 3].velocity, VELOCITY, atol=0.15)
 
 
 def test_a_gap_restarts_the_filter(client):
-    for k in range(1, 50):
+    for k in range(client.k + 1, 50):
         client.exchange(k)
     out = client.exchange(2000)  # 1.95 s later: beyond max_gap
     np.testing.assert_allclose(out.velocity, 0.0)  # restarted at the measurement
