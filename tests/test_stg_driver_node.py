@@ -154,6 +154,7 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     assert len(both) >= 700
     errors = np.array([np.subtract(loop.states[k].position, loop.truth[k].position) for k in both])
     assert np.all(np.abs(errors) < QUANTUM), np.abs(errors).max(axis=0) / QUANTUM
+    print(f"position error / quantum, per joint: {np.abs(errors).max(axis=0) / QUANTUM}")
     moved = np.ptp([loop.truth[k].position for k in both], axis=0)
     assert np.all(moved[:3] > 50 * QUANTUM[:3])  # the check covers real motion
 
@@ -175,6 +176,11 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
             exact.append(k)
             assert np.all(np.abs(effort - tau) <= OUTPUT.resolution() / 2 + 1e-9), (k, effort - tau)
     assert len(exact) >= 600 and len(clamped) >= 25
+    worst = max(np.abs(np.array(loop.states[k + 1].effort) - loop.sent[k]).max() for k in exact)
+    print(
+        f"{len(exact)} exact cycles, worst |effort - command| {worst:.2e} N·m; "
+        f"{len(clamped)} clamped; resolution/2 {OUTPUT.resolution() / 2} N·m"
+    )
 
     def clamps_reported() -> int:
         return sum(int(loop.driver.get(f"clamps.cable_limit.M{m}", 0)) for m in range(1, 5))
@@ -205,6 +211,7 @@ def test_watchdog_zeroes_currents_when_the_commanding_process_dies(
     zero = [k for k in after if not any(watch.currents[k])]
     assert zero, "the currents were never zeroed"
     assert zero[0] - last <= 10  # within the configured watchdog cycles
+    print(f"currents zero {zero[0] - last} cycles after the last command; {len(after)} checked")
     assert all(not any(watch.currents[k]) for k in after if k >= zero[0])  # and stay off
     held = [k for k in after if k < zero[0]]
     assert all(watch.currents[k] == watch.currents[held[0]] for k in held)  # codes held before
