@@ -280,7 +280,10 @@ class StgDriverNode(Node):
         self.answer()
 
     def _check_counts(self, msg: EncoderCounts) -> None:
-        t = self.transmission
+        """Refuse a sample before it reaches the emulated card's inputs."""
+        t, last = self.transmission, self.driver.cycle
+        if last is not None and msg.cycle < last:
+            raise InputError(f"encoder counts of cycle {msg.cycle} are older than cycle {last}")
         if len(msg.counts) != 4:
             raise InputError(f"encoder counts: {len(msg.counts)} values, expected 4")
         if msg.counter_bits != t.counter_bits or msg.counts_per_revolution != (
