@@ -194,9 +194,28 @@ def test_calibration_refuses_poses_that_do_not_excite_every_parameter(start_node
     path = tmp_path / "jr3.yaml"
     start(start_node, client, path)
     one_pose = [CALIBRATION_POSES[1]]
-    reply = calibrate(client, one_pose, 400, min_samples=200, timeout=1.5)
+    reply = calibrate(client, one_pose, 400, min_samples=100, timeout=4.0)
     assert not reply.success
     assert "do not excite all parameters" in reply.message
+    assert not path.exists()
+
+
+def test_calibration_without_readings_at_rest_or_with_a_bad_request_fails(
+    start_node, client, tmp_path
+):
+    path = tmp_path / "jr3.yaml"
+    start(start_node, client, path)
+    cli = client.node.create_client(CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE)
+    assert cli.wait_for_service(timeout_sec=20.0)
+    for request, match in (
+        (CalibrateForceSensor.Request(timeout=float("nan")), "finite"),
+        (CalibrateForceSensor.Request(timeout=-1.0), "finite"),
+        (CalibrateForceSensor.Request(min_samples=100, timeout=0.5), "0 readings collected"),
+    ):
+        future = cli.call_async(request)
+        spin_until(client.node, future.done, what="the reply")
+        reply = future.result()
+        assert not reply.success and match in reply.message, reply.message
     assert not path.exists()
 
 

@@ -23,9 +23,11 @@ the arm is at rest (no joint faster than ``calibration.max_joint_speed`` over
 moves it through poses, runs the RLS of :mod:`wam_drivers.calibration` until
 ``min_samples`` are in and the poses excite every parameter (or the timeout), checks the
 conditioning and the fit, then applies the result and saves it to ``calibration_file``. A
-failed calibration changes nothing and says why. The service is served by a helper node
-(``<name>_calibration``, same namespace) spun in its own thread, because a service reply in
-rclpy must come from its callback while the 1 kHz readings keep flowing.
+failed calibration changes nothing and says why. A service reply in rclpy must come from its
+callback, and the EventsExecutor runs one callback at a time, so while collecting, the
+callback itself takes the readings and joint states from the two subscriptions and handles
+them exactly as the executor would (compensated output keeps flowing; /diagnostics is
+published from the loop too; parameter changes wait until the reply).
 
 Rejected and counted on /diagnostics: non-finite readings or angles, wrong lengths or joint
 names, a wrench in another frame, stamps not after the newest of their stream.
@@ -35,14 +37,12 @@ from __future__ import annotations
 
 import math
 import os
-import threading
+import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -75,6 +75,7 @@ RECEIVED = QoSProfile(
     depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
 )
 EXCITATION_CHECK_EVERY = 100  # samples between excitation checks once min_samples are in
+IDLE_SLEEP = 2e-4  # s between polls of the subscriptions while calibrating
 PARAMETERS = {
     "payload": Spec(
         "Probe on the sensor (the model's FK and names).", choices=payload_names(), read_only=True
@@ -144,11 +145,9 @@ class Jr3Node(Node):
             self, PACKAGE, NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
         )
         self._load_calibration()
+        self.calibrator: PayloadCalibrator | None = None  # collecting while not None
+        self._still = False
         self._make_interfaces()
-        self._calibration_lock = threading.Lock()
-        self._calibrating = False
-        self._collected = threading.Event()
-        self._start_service_thread()
         log_interfaces(self)
 
     # --- set-up ------------------------------------------------------------------------
@@ -194,9 +193,14 @@ class Jr3Node(Node):
         pub = self.create_publisher
         self.compensated_pub = pub(WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
         self.contact_pub = pub(WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
-        self.create_subscription(WrenchStamped, names.FT_RAW_TOPIC, self.on_raw, RECEIVED)
-        self.create_subscription(
+        self.raw_sub = self.create_subscription(
+            WrenchStamped, names.FT_RAW_TOPIC, self.on_raw, RECEIVED
+        )
+        self.state_sub = self.create_subscription(
             JointState, names.JOINT_STATES_TOPIC, self.on_joint_states, RECEIVED
+        )
+        self.create_service(
+            CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, self.on_calibrate
         )
         self.raw_stamps, self.state_stamps = StampOrder(math.inf), StampOrder(math.inf)
         self.q: np.ndarray | None = None
@@ -205,33 +209,6 @@ class Jr3Node(Node):
         self.diagnostics_timer = publish_rejections_periodically(
             self, self.rejections, self.params["diagnostics_period"], {"jr3": self.status}
         )
-
-    def _start_service_thread(self) -> None:
-        self.service_node = rclpy.create_node(
-            f"{self.get_name()}_calibration", namespace=self.get_namespace()
-        )
-        self.service_node.create_service(
-            CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, self.on_calibrate
-        )
-        log_interfaces(self.service_node)
-        self._service_executor = SingleThreadedExecutor()
-        self._service_executor.add_node(self.service_node)
-        self._stop = threading.Event()
-
-        def spin() -> None:
-            while not self._stop.is_set() and rclpy.ok():
-                self._service_executor.spin_once(timeout_sec=0.1)
-
-        self._service_thread = threading.Thread(target=spin, name="calibrate", daemon=True)
-        self._service_thread.start()
-
-    def destroy_node(self) -> None:
-        self._stop.set()
-        self._collected.set()
-        self._service_thread.join(timeout=2.0)
-        self._service_executor.shutdown(timeout_sec=1.0)
-        self.service_node.destroy_node()
-        super().destroy_node()
 
     # --- readings ----------------------------------------------------------------------
     def reject(self, kind: str, err: InputError) -> None:
@@ -253,7 +230,7 @@ class Jr3Node(Node):
             self.reject("joint_states", err)
             return
         self.q, self.q_stamp = q, stamp
-        if self._calibrating:
+        if self.calibrator is not None:
             self._still = self.stillness.still(q)
         if self.pending is not None and abs(self.pending[1] - stamp) <= self.tolerance:
             raw, _, header = self.pending
@@ -294,50 +271,61 @@ class Jr3Node(Node):
             _set_wrench(msg.wrench, values)
             pub.publish(msg)
         self.status["published"] += 1
-        if self._calibrating and self._still:
-            self._add_calibration_sample(raw)
+        if self.calibrator is not None and self._still:
+            self.calibrator.add(self.compensator.gravity_sensor, raw)
+            self.status["calibration_samples"] = self.calibrator.samples
 
     # --- calibration -------------------------------------------------------------------
-    def _add_calibration_sample(self, raw: np.ndarray) -> None:
-        with self._calibration_lock:
-            if not self._calibrating:
-                return
-            calibrator = self.calibrator
-            calibrator.add(self.compensator.gravity_sensor, raw)
-            self.status["calibration_samples"] = n = calibrator.samples
-            check = n >= self._target and n % EXCITATION_CHECK_EVERY == 0
-            if check and calibrator.excitation()[0] <= calibrator.max_condition:
-                self._collected.set()
-
     def on_calibrate(self, request, response):
         s = self.calibration_settings
-        min_samples = int(request.min_samples or s["min_samples"])
-        timeout = float(request.timeout or s["timeout"])
         response.success = False
         if not (math.isfinite(request.timeout) and request.timeout >= 0.0):
             self.rejections.count("calibrate_request")
             response.message = f"timeout {request.timeout} must be a finite number >= 0"
             return response
-        with self._calibration_lock:
-            if self._calibrating:
-                self.rejections.count("calibrate_request")
-                response.message = "a calibration is already running"
-                return response
-            self.calibrator = PayloadCalibrator(
-                self.noise_std, float(s["max_condition"]), float(s["max_normalized_residual"])
-            )
-            self._target = min_samples
-            self._collected.clear()
-            self.stillness.reset()
-            self._still = False
-            self._calibrating = True
+        min_samples = int(request.min_samples or s["min_samples"])
+        timeout = float(request.timeout or s["timeout"])
+        calibrator = PayloadCalibrator(
+            self.noise_std, float(s["max_condition"]), float(s["max_normalized_residual"])
+        )
         self.get_logger().info(
             f"calibrating: collecting {min_samples} readings at rest (timeout {timeout:g} s)"
         )
-        self._collected.wait(timeout)
-        with self._calibration_lock:
-            self._calibrating = False
-        return self._finish(self.calibrator, min_samples, response)
+        self.stillness.reset()
+        self._still = False
+        self.calibrator = calibrator
+        try:
+            self._collect(calibrator, min_samples, timeout)
+        finally:
+            self.calibrator = None
+        return self._finish(calibrator, min_samples, response)
+
+    def _collect(self, calibrator: PayloadCalibrator, min_samples: int, timeout: float) -> None:
+        """Handle readings and joint states from inside the service callback until enough
+        readings at rest excite every parameter, or ``timeout`` s passed."""
+        now = time.monotonic()
+        end, next_report = now + timeout, now
+        checked = 0
+        streams = ((self.raw_sub, self.on_raw), (self.state_sub, self.on_joint_states))
+        while now < end:
+            idle = True
+            for sub, handle in streams:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is not None:
+                    handle(taken[0])
+                    idle = False
+            n = calibrator.samples
+            if n >= min_samples and n - checked >= EXCITATION_CHECK_EVERY:
+                checked = n
+                if calibrator.excitation()[0] <= calibrator.max_condition:
+                    return
+            now = time.monotonic()
+            if now >= next_report:  # the executor's diagnostics timer is blocked meanwhile
+                self.diagnostics_timer.callback()
+                next_report = now + self.diagnostics_timer.timer_period_ns * 1e-9
+            if idle:
+                time.sleep(IDLE_SLEEP)
 
     def _finish(self, calibrator: PayloadCalibrator, min_samples: int, response):
         response.samples = calibrator.samples
