@@ -100,9 +100,12 @@ class StgDriver:
             self._write_off()
         return tripped
 
-    def outputs_off(self) -> None:
-        """Zero the outputs now (disable, emergency stop), answering a waiting cycle."""
+    def outputs_off(self) -> bool:
+        """Zero the outputs now (disable, emergency stop); True if that answered the waiting
+        cycle (an answered cycle keeps its one answer; the zeros hold from the next)."""
+        waiting = not self.answered
         self._write_off()
+        return waiting
 
     # --- card writes -------------------------------------------------------------------
     def _set_amplifiers(self, on: bool) -> None:

@@ -8,11 +8,11 @@ Two backends run the same card code:
   counters follow ``wam/motors/encoder_counts`` of ``sim_node``, and whose DAC outputs,
   through the amplifier gain, are sent as ``wam/motors/current_command``. Lockstep: each
   EncoderCounts of cycle k is one cycle; it is answered by exactly one MotorCurrentCommand of
-  cycle k, as soon as the torque command for k arrives (event-driven), or at once with zero
+  cycle k (repeated verbatim only when sim_node resends the cycle's sample, in case it was
+  lost), as soon as the torque command for k arrives (event-driven), or at once with zero
   currents while the outputs are off, or, when no valid command has come ``command_timeout``
   s after the sample (a low-rate check timer, not on the hot path), without it (a missed
-  cycle: the codes are held, and the watchdog counts it). A resent sample of an answered
-  cycle gets the answer again (its message may have been lost).
+  cycle: the codes are held, and the watchdog counts it).
 * ``hardware``: the real card through /dev/port, cycles ``k`` on a ``control_period`` timer
   (the DACs keep their output between cycles). Untested on a real card.
 
@@ -345,8 +345,7 @@ class StgDriverNode(Node):
     # --- services ------------------------------------------------------------------------
     def on_enable(self, request: SetBool.Request, response: SetBool.Response):
         message = self.driver.safety.enable(bool(request.data))
-        if not request.data:
-            self.driver.outputs_off()
+        if not request.data and self.driver.outputs_off():
             self.answer()
         self.get_logger().info(message)
         self.publish_output_state()
@@ -355,8 +354,8 @@ class StgDriverNode(Node):
 
     def on_emergency_stop(self, request: Trigger.Request, response: Trigger.Response):
         message = self.driver.safety.emergency_stop("service wam/driver/emergency_stop")
-        self.driver.outputs_off()
-        self.answer()
+        if self.driver.outputs_off():
+            self.answer()
         self.get_logger().error(message)
         response.success, response.message = True, message
         return response
