@@ -409,3 +409,25 @@ def test_pose_sequence_drives_the_arm_through_poses_via_the_driver(
     assert len(errors) == 2 and max(errors) < 5.0  # mrad at the end of each dwell
     assert (tmp_path / "pose_sequence.png").is_file()
     assert "watchdog tripped" not in driver.output()
+
+
+def test_hardware_backend_without_port_access_stops_with_one_line(start_node, tmp_path):
+    """The hardware backend is untested on a real card; without one it must fail clearly."""
+    for device, reason in (
+        (tmp_path / "missing", "CAP_SYS_RAWIO"),
+        (tmp_path / "image", "no ServoToGo card"),
+    ):
+        if device.name == "image":
+            device.write_bytes(bytes(0x800))  # port space without a card
+        process = start_node(
+            "wam_drivers",
+            "stg_driver_node",
+            *("--ros-args", "-p", "backend:=hardware", "-p", f"port_device:={device}"),
+        )
+        deadline = time.monotonic() + 30
+        while process.alive() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        output = process.output()
+        assert process.stop() == 2
+        assert output.strip().splitlines()[-1].startswith("error: ") and reason in output
+        assert "Traceback" not in output
