@@ -97,13 +97,14 @@ class RecursiveLeastSquares:
     @property
     def covariance(self) -> NDArray:
         """The estimate's covariance ``(J₀ + Σ Φᵀ W Φ)⁻¹``."""
-        return np.linalg.inv(self.prior + self.information)
+        return np.linalg.pinv(self.prior + self.information)
 
     def update(self, Phi: NDArray, y: NDArray) -> NDArray:
         weighted = Phi.T * self.weights
         self.information += weighted @ Phi
         self._h += weighted @ y
-        self.theta = np.linalg.solve(self.prior + self.information, self._h)
+        # least squares (SVD): robust while few orientations leave J nearly singular
+        self.theta = np.linalg.lstsq(self.prior + self.information, self._h, rcond=None)[0]
         return self.theta
 
 
