@@ -73,6 +73,7 @@ class Client:
         self.compensated: dict[int, WrenchStamped] = {}
         self.contact: dict[int, WrenchStamped] = {}
         self.rejected: dict[str, int] = {}
+        self.status: dict[str, str] = {}
         pub = node.create_publisher
         self.raw_pub = pub(WrenchStamped, names.FT_RAW_TOPIC, RELIABLE)
         self.state_pub = pub(JointState, names.JOINT_STATES_TOPIC, RELIABLE)
@@ -89,8 +90,12 @@ class Client:
 
     def on_diag(self, msg: DiagnosticArray) -> None:
         for status in msg.status:
-            if "jr3_node" in status.name and status.name.endswith("input validation"):
+            if "jr3_node" not in status.name:
+                continue
+            if status.name.endswith("input validation"):
                 self.rejected = {kv.key: int(kv.value) for kv in status.values}
+            else:
+                self.status = {kv.key: kv.value for kv in status.values}
 
     def send_raw(self, k: int, wrench, frame: str = names.SENSOR_FRAME) -> None:
         msg = WrenchStamped()
@@ -228,7 +233,8 @@ def test_bad_input_is_rejected_and_counted(start_node, client, tmp_path):
     bad_wrench[2] = np.inf
     client.send_raw(k + 1, bad_wrench)  # not finite
     client.send_raw(k + 2, sensor.reading(q), frame="wam_base")  # wrong frame
-    client.send_raw(k, sensor.reading(q))  # repeated stamp
+    client.send_raw(k - 1, sensor.reading(q))  # stale
+    client.send_state(k, q)  # the newest stamp again: a duplicate (resend), dropped
     client.send_state(k + 3, [0.1, 0.2])  # wrong length
     client.send_state(k + 4, [0.1, float("nan"), 0.2, 0.3])  # not finite
     client.send_state(k - 1, q)  # stale

@@ -116,13 +116,16 @@ def test_bad_input_is_rejected_and_counted(client):
     client.send(b, [0.1, 0.2, 0.3])  # wrong length
     client.send(b + 1, [0.1, float("nan"), 0.3, 0.4])  # not finite
     client.send(b + 2, measured(b + 2), names_=("a", "b", "c", "d"))  # wrong joints
-    client.send(b - 1, measured(b - 1))  # repeated stamp
+    client.send(b - 1, measured(b - 1))  # repeated stamp: a duplicate, dropped
     client.send(b - 10, measured(b - 10))  # stale, out of order
     client.exchange(b + 3)  # a good sample still goes through
     spin_until(
         client.node,
-        lambda: client.rejected.get("rejected.joint_states") == 5,
-        what="5 rejections on /diagnostics",
+        lambda: (
+            client.rejected.get("rejected.joint_states") == 4
+            and client.status.get("duplicates") == "1"
+        ),
+        what="4 rejections and 1 duplicate on /diagnostics",
     )
     assert len(client.out) == published + 1
     assert not any(k in client.out for k in (b, b + 1, b + 2))

@@ -20,7 +20,7 @@ from wam_drivers.kalman import (
     thesis_variance,
 )
 from wam_drivers.polynomial_fit import PolynomialFit, end_point_weights
-from wam_drivers.stamps import StampOrder
+from wam_drivers.stamps import DuplicateStampError, StampOrder
 from wam_drivers.velocity_estimation import EstimatorSettings, JointVelocityEstimator
 
 T = 1e-3
@@ -190,8 +190,10 @@ def test_stamp_order():
     order = StampOrder(max_gap=0.01)
     assert order.check("s", 1.0) == math.inf  # first sample
     assert order.check("s", 1.001) == pytest.approx(0.001)
-    for bad in (1.001, 1.0005, math.nan, math.inf):
-        with pytest.raises(InputError):
+    with pytest.raises(DuplicateStampError):
+        order.check("s", 1.001)
+    for bad in (1.0005, math.nan, math.inf):
+        with pytest.raises(InputError, match=r"stale|finite"):
             order.check("s", bad)
     assert order.check("s", 2.0) == math.inf  # gap: restart
     assert order.newest == 2.0

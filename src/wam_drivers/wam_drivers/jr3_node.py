@@ -30,7 +30,8 @@ them exactly as the executor would (compensated output keeps flowing; /diagnosti
 published from the loop too; parameter changes wait until the reply).
 
 Rejected and counted on /diagnostics: non-finite readings or angles, wrong lengths or joint
-names, a wrench in another frame, stamps not after the newest of their stream.
+names, a wrench in another frame, stamps before the newest of their stream. A repeat of the
+newest stamp (sim_node's resend while it waits) is dropped and counted as a duplicate.
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ from wam_description.validation import finite_vector
 from wam_drivers import calibration_file
 from wam_drivers.calibration import CalibrationError, PayloadCalibrator, Stillness
 from wam_drivers.gravity_compensation import ForceCompensator, PayloadCalibration
-from wam_drivers.stamps import StampOrder
+from wam_drivers.stamps import DuplicateStampError, StampOrder
 from wam_interfaces.srv import CalibrateForceSensor
 
 NODE_NAME = "jr3_node"
@@ -138,7 +139,12 @@ class Jr3Node(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
-        self.status = {"published": 0, "unpaired_readings": 0, "calibration_samples": 0}
+        self.status = {
+            "published": 0,
+            "unpaired_readings": 0,
+            "duplicates": 0,
+            "calibration_samples": 0,
+        }
         self.diagnostics_timer = None
         self.compensator: ForceCompensator | None = None
         self.params = LiveParameters(
@@ -226,6 +232,9 @@ class Jr3Node(Node):
                 )
             stamp = seconds(msg.header.stamp)
             self.state_stamps.check("joint_states", stamp)
+        except DuplicateStampError:
+            self.status["duplicates"] += 1
+            return
         except InputError as err:
             self.reject("joint_states", err)
             return
@@ -250,6 +259,9 @@ class Jr3Node(Node):
             )
             stamp = seconds(msg.header.stamp)
             self.raw_stamps.check("ft/raw", stamp)
+        except DuplicateStampError:
+            self.status["duplicates"] += 1
+            return
         except InputError as err:
             self.reject("ft_raw", err)
             return

@@ -1,9 +1,12 @@
-"""Ordering of stamped measurements: stale, repeated and out-of-order samples are rejected.
+"""Ordering of stamped measurements: stale and out-of-order samples are rejected.
 
-A driver node's input stream must advance in time: a sample stamped at or before the newest
-accepted one is a repeat or arrived out of order (a stale sample), and filtering it would
-corrupt the estimate. A jump forward beyond ``max_gap`` is accepted but tells the caller to
-restart its filter (data were lost, or the source restarted).
+A driver node's input stream must advance in time: a sample stamped before the newest
+accepted one arrived out of order (a stale sample), and filtering it would corrupt the
+estimate. A sample stamped exactly at the newest one is a duplicate (sim_node resends a
+cycle's sensors while it waits for a command, and the driver answers each resend): it is
+dropped and reported as :class:`DuplicateStampError`, which callers count apart from
+rejections. A jump forward beyond ``max_gap`` is accepted but tells the caller to restart
+its filter (data were lost, or the source restarted).
 """
 
 from __future__ import annotations
@@ -11,6 +14,10 @@ from __future__ import annotations
 import math
 
 from wam_description.rejections import InputError
+
+
+class DuplicateStampError(InputError):
+    """A sample with the newest accepted stamp again (a resend, not an error of the source)."""
 
 
 class StampOrder:
@@ -29,10 +36,12 @@ class StampOrder:
         :class:`InputError` naming the ``name`` stream for a stamp not after the newest."""
         if not math.isfinite(stamp):
             raise InputError(f"{name}: stamp {stamp} is not finite")
-        if stamp <= self.newest:
-            kind = "repeated" if stamp == self.newest else "out of order (stale)"
+        if stamp == self.newest:
+            raise DuplicateStampError(f"{name}: stamp {stamp:.6f} s again (a resend)")
+        if stamp < self.newest:
             raise InputError(
-                f"{name}: stamp {stamp:.6f} s is {kind}; newest is {self.newest:.6f} s"
+                f"{name}: stamp {stamp:.6f} s is out of order (stale); newest is "
+                f"{self.newest:.6f} s"
             )
         elapsed = stamp - self.newest
         self.newest = stamp

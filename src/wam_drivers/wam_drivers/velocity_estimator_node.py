@@ -8,8 +8,9 @@ input callback (event-driven, no timer on the 1 kHz path). The mathematics is
 discretized at the actual period between stamps.
 
 Rejected and counted on /diagnostics, never filtered: positions of the wrong length or not
-finite, joint names other than the WAM's, stamps not after the newest accepted one (repeated,
-stale, out of order). A gap longer than ``max_gap`` restarts the filter (counted as a
+finite, joint names other than the WAM's, stamps before the newest accepted one (stale, out
+of order). A repeat of the newest stamp (the driver answering sim_node's resend) is dropped
+and counted as a duplicate. A gap longer than ``max_gap`` restarts the filter (counted as a
 restart). All parameters are live; changing the estimator or its tuning restarts it.
 """
 
@@ -34,7 +35,7 @@ from wam_description.rejections import InputError, RejectionCounter
 from wam_description.transmission import wam_transmission
 from wam_description.validation import finite_vector
 from wam_drivers.kalman import MEASUREMENT_NOISE
-from wam_drivers.stamps import StampOrder
+from wam_drivers.stamps import DuplicateStampError, StampOrder
 from wam_drivers.velocity_estimation import (
     ESTIMATORS,
     EstimatorSettings,
@@ -103,7 +104,7 @@ class VelocityEstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
-        self.status = {"estimates": 0, "restarts": 0}
+        self.status = {"estimates": 0, "restarts": 0, "duplicates": 0}
         self.transmission = wam_transmission()
         self.estimator: JointVelocityEstimator | None = None
         self.stamps = StampOrder(max_gap=1.0)
@@ -150,6 +151,9 @@ class VelocityEstimatorNode(Node):
                     f"joint_states.name: {list(msg.name)}, expected {names.JOINT_NAMES}"
                 )
             elapsed = self.stamps.check("joint_states", seconds(msg.header.stamp))
+        except DuplicateStampError:
+            self.status["duplicates"] += 1
+            return
         except InputError as err:
             self.reject(err)
             return
