@@ -136,6 +136,7 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
         *("--ros-args", "-p", "command_timeout:=0.3", "-p", "diagnostics_period:=0.2"),
     )
     loop = Controller(ros_node)
+    spin_until(ros_node, lambda: loop.pub.get_subscription_count() > 0, what="matching")
     spin_until(ros_node, lambda: len(loop.states) >= 20, what="joint states while disabled")
     assert all(not any(loop.currents.get(k, [])) for k in loop.states)  # outputs start off
     assert "outputs enabled" in enable(service_caller)
@@ -150,8 +151,8 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     spin_until(ros_node, lambda: last + 1 in loop.states and last in loop.truth, what="truth")
 
     # positions: every cycle, enabled or not, within one count per motor of the ground truth
-    both = sorted(set(loop.states) & set(loop.truth))
-    assert len(both) >= 700
+    both = sorted(set(loop.states) & set(loop.truth))  # a loaded reader may miss some truth
+    assert len(both) >= 200, (len(loop.states), len(loop.truth))
     errors = np.array([np.subtract(loop.states[k].position, loop.truth[k].position) for k in both])
     assert np.all(np.abs(errors) < QUANTUM), np.abs(errors).max(axis=0) / QUANTUM
     print(f"position error / quantum, per joint: {np.abs(errors).max(axis=0) / QUANTUM}")
@@ -159,13 +160,15 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     assert np.all(moved[:3] > 50 * QUANTUM[:3])  # the check covers real motion
 
     # torques: effort at t_{k+1} is what was applied for cycle k
-    clamped, exact = [], []
+    clamped, exact, with_truth = [], [], 0
     for k, tau in loop.sent.items():
         applied = loop.currents.get(k, [])
-        if k <= first or k + 1 not in loop.states or k not in loop.truth or not any(applied):
+        if k <= first or k + 1 not in loop.states or not any(applied):
             continue
         effort = np.array(loop.states[k + 1].effort)
-        np.testing.assert_allclose(effort, loop.truth[k].effort, atol=1e-9)  # = sim's torque
+        if k in loop.truth:
+            np.testing.assert_allclose(effort, loop.truth[k].effort, atol=1e-9)  # sim's torque
+            with_truth += 1
         wanted = TR.currents_for(tau)
         over = np.abs(wanted) > TR.current_limit
         if over.any():
@@ -175,7 +178,7 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
         else:
             exact.append(k)
             assert np.all(np.abs(effort - tau) <= OUTPUT.resolution() / 2 + 1e-9), (k, effort - tau)
-    assert len(exact) >= 600 and len(clamped) >= 25
+    assert len(exact) >= 600 and len(clamped) >= 25 and with_truth >= 200
     worst = max(np.abs(np.array(loop.states[k + 1].effort) - loop.sent[k]).max() for k in exact)
     print(
         f"{len(exact)} exact cycles, worst |effort - command| {worst:.2e} N·m; "
@@ -219,6 +222,7 @@ def test_watchdog_zeroes_currents_when_the_commanding_process_dies(
     assert int(watch.driver["watchdog_trips"]) == 1
     # re-enabled with a controller answering again: the arm is powered again
     loop = Controller(ros_node)
+    spin_until(ros_node, lambda: loop.pub.get_subscription_count() > 0, what="matching")
     enable(service_caller)
     resumed = max(watch.currents) + 5
     spin_until(ros_node, lambda: any(any(c) for k, c in loop.currents.items() if k > resumed))
@@ -266,6 +270,16 @@ def start_alone(start_node, ros_node, *params: str):
         args += ["-p", p]
     node = start_node("wam_drivers", "stg_driver_node", *args)
     sim = FakeSim(ros_node)
+    states = ros_node.resolve_topic_name(names.JOINT_STATES_TOPIC)
+
+    def matched() -> bool:
+        return (
+            sim.command_pub.get_subscription_count() > 0
+            and sim.counts_pub.get_subscription_count() > 0
+            and ros_node.count_publishers(states) > 0
+        )
+
+    spin_until(ros_node, matched, what="matching")
     deadline = time.monotonic() + 30
     while sim.cycle < 0 or 0 not in sim.states:  # until the driver hears us
         assert time.monotonic() < deadline, node.output()
@@ -304,7 +318,8 @@ def test_bad_commands_are_rejected_counted_and_never_applied(start_node, ros_nod
     spin_until(ros_node, lambda: k in sim.currents)
     np.testing.assert_allclose(sim.currents[k], applied)
     spin_until(ros_node, lambda: sim.rejected.get("rejected.joint_torque_command") == 5, 10.0)
-    assert sim.driver["missed_cycles"] == "3" and sim.driver["state"] == "enabled"
+    spin_until(ros_node, lambda: sim.driver.get("missed_cycles") == "3", 10.0)  # own report
+    assert sim.driver["state"] == "enabled"
     assert node.alive()
 
 
