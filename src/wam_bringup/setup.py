@@ -25,6 +25,8 @@ setup(
     entry_points={
         "console_scripts": [
             "bag_recorder = wam_bringup.recorder_node:main",
+            "run_task = wam_bringup.run_task:main",
+            "analyze_run = wam_bringup.analysis:main",
         ]
     },
 )

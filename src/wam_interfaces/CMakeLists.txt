@@ -14,6 +14,7 @@ find_package(action_msgs REQUIRED)
 set(interface_files
   "msg/ContactModel.msg"
   "msg/EncoderCounts.msg"
+  "msg/HybridReference.msg"
   "msg/JointAccelerations.msg"
   "msg/JointTorqueCommand.msg"
   "msg/MotorCurrentCommand.msg"

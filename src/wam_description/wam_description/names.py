@@ -41,6 +41,8 @@ MOTOR_CURRENT_COMMAND_TOPIC: Final = "wam/motors/current_command"
 JOINT_STATES_TOPIC: Final = "wam/joint_states"
 JOINT_STATES_ESTIMATED_TOPIC: Final = "wam/joint_states_estimated"  # filtered q and q̇ (§C.2)
 JOINT_TORQUE_COMMAND_TOPIC: Final = "wam/joint_torque_command"
+# wam_interfaces/HybridReference: the controller's reference of each cycle (for recording)
+HYBRID_REFERENCE_TOPIC: Final = "wam/hybrid_control/reference"
 # --- Topics: force sensor ----------------------------------------------------------------
 FT_RAW_TOPIC: Final = "wam/ft/raw"
 FT_COMPENSATED_TOPIC: Final = "wam/ft/compensated"

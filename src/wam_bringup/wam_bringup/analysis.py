@@ -1,0 +1,274 @@
+"""Analysis of a run's rosbag2 bag: figures and the summary numbers, from the bag alone.
+
+Works on any bag holding the recorded topics (:func:`recorded_topics`) — the main job's, or
+one made with ``ros2 bag record`` on a stock install — so ``analyze_run BAG`` regenerates
+the figures and ``summary`` of a run. All comparisons are by control cycle ``k`` (stamps
+``t_k = k T``), against the simulator's ground truth:
+
+* joint error: executed (true) joint angles minus the controller's reference q_d;
+* force error: true and measured (JR3, ``wam/ft/contact_wrench``) normal contact forces minus
+  the desired one, on the cycles of contact goals;
+* constraint violation: the surfaces' gaps of the true configuration (m);
+* velocity estimate: ``wam/joint_states_estimated`` minus the true joint velocities;
+* real-time factor: sim time advanced per wall-clock second (receive stamps), and missed
+  cycles: cycles whose torque command never arrived.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from collections import defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wam_bringup.bag import read_bag
+from wam_description import names
+from wam_description.model import shared_model
+
+PERIOD = 1e-3  # s
+
+
+def recorded_topics(contacts: int) -> list[str]:
+    """The topics the main job records (relative names) for ``contacts`` contacts."""
+    return [
+        names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC,
+        *(names.sim_contact_wrench_topic(i) for i in range(max(contacts, 1))),
+        names.JOINT_STATES_TOPIC,
+        names.JOINT_STATES_ESTIMATED_TOPIC,
+        names.FT_CONTACT_WRENCH_TOPIC,
+        names.JOINT_TORQUE_COMMAND_TOPIC,
+        names.HYBRID_REFERENCE_TOPIC,
+        names.ROBOT_DESCRIPTION_TOPIC,
+        names.DIAGNOSTICS_TOPIC,
+    ]
+
+
+def _cycle(stamp: Any) -> int:
+    return round((stamp.sec + 1e-9 * stamp.nanosec) / PERIOD)
+
+
+def _wrench(w: Any) -> NDArray:
+    return np.array([w.force.x, w.force.y, w.force.z, w.torque.x, w.torque.y, w.torque.z])
+
+
+class Run:
+    """The recorded signals of a run, indexed by control cycle."""
+
+    def __init__(self, bag: Path) -> None:
+        self.series: dict[str, dict[int, Any]] = defaultdict(dict)
+        self.receive: dict[int, int] = {}  # cycle -> receive time (ns) of its true state
+        self.description = ""
+        truth = names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC
+        for item in read_bag(bag):
+            msg = item.message
+            if item.topic.endswith(names.ROBOT_DESCRIPTION_TOPIC):
+                self.description = msg.data
+            elif hasattr(msg, "header"):
+                k = _cycle(msg.header.stamp)
+                self.series[item.topic][k] = msg
+                if item.topic.endswith(truth):
+                    self.receive[k] = item.timestamp_ns
+
+    def get(self, name: str) -> dict[int, Any]:
+        """Messages of topic ``name`` (relative, a names constant) by cycle, in whatever
+        namespace the run was recorded."""
+        for topic, messages in self.series.items():
+            if topic == name or topic.endswith("/" + name):
+                return messages
+        return {}
+
+
+def _aligned(*maps: dict[int, Any]) -> list[int]:
+    common = set(maps[0])
+    for m in maps[1:]:
+        common &= set(m)
+    return sorted(common)
+
+
+def _rms(x: NDArray) -> float:
+    return float(np.sqrt(np.mean(np.square(x)))) if x.size else float("nan")
+
+
+def signals(run: Run, contacts: int) -> dict[str, NDArray]:
+    """Arrays on the cycles where truth and reference both exist."""
+    truth = run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC)
+    reference = run.get(names.HYBRID_REFERENCE_TOPIC)
+    estimated = run.get(names.JOINT_STATES_ESTIMATED_TOPIC)
+    measured = run.get(names.FT_CONTACT_WRENCH_TOPIC)
+    true_wrenches = [run.get(names.sim_contact_wrench_topic(i)) for i in range(contacts)]
+    cycles = _aligned(truth, reference)
+    out: dict[str, NDArray] = {
+        "cycle": np.array(cycles, dtype=int),
+        "q": np.array([truth[k].position for k in cycles]).reshape(-1, 4),
+        "v": np.array([truth[k].velocity for k in cycles]).reshape(-1, 4),
+        "q_d": np.array([reference[k].positions for k in cycles]).reshape(-1, 4),
+        "active": np.array([reference[k].active for k in cycles], dtype=bool),
+        "contact": np.array([reference[k].in_contact for k in cycles], dtype=bool),
+        "w_d": np.array([_wrench(reference[k].wrench) for k in cycles]).reshape(-1, 6),
+    }
+    out["w_true"] = np.array(
+        [sum((_wrench(w[k].wrench) for w in true_wrenches if k in w), np.zeros(6)) for k in cycles]
+    ).reshape(-1, 6)
+    out["w_measured"] = np.array(
+        [_wrench(measured[k].wrench) if k in measured else np.full(6, np.nan) for k in cycles]
+    ).reshape(-1, 6)
+    out["v_est"] = np.array(
+        [estimated[k].velocity if k in estimated else [np.nan] * 4 for k in cycles]
+    ).reshape(-1, 4)
+    return out
+
+
+def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None) -> dict:
+    """Figures in ``out_dir`` and the summary numbers of the bag's run."""
+    run = Run(bag)
+    s = signals(run, contacts)
+    payload = payload or ("dumbbell" if contacts == 2 else "pawn")
+    wam = shared_model(payload)
+    contact = s["contact"] & s["active"]
+    active = s["active"]
+    joint_error = (s["q"] - s["q_d"])[active]
+    # normal force: the desired force's direction (the desired wrench's force)
+    desired_force = np.linalg.norm(s["w_d"][:, :3], axis=1)
+    direction = np.divide(
+        s["w_d"][:, :3], desired_force[:, None], out=np.zeros((len(desired_force), 3)),
+        where=desired_force[:, None] > 0,
+    )  # fmt: skip
+    true_normal = np.einsum("ij,ij->i", s["w_true"][:, :3], direction)
+    measured_normal = np.einsum("ij,ij->i", s["w_measured"][:, :3], direction)
+    tip = np.array([wam.frame_position(q) for q in s["q"][contact]]).reshape(-1, 3)
+    commands = run.get(names.JOINT_TORQUE_COMMAND_TOPIC)
+    truth_cycles = sorted(run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC))
+    wall = np.array([run.receive[k] for k in truth_cycles]) * 1e-9
+    summary = {
+        "cycles": len(truth_cycles),
+        "sim_time": len(truth_cycles) * PERIOD,
+        "real_time_factor": (
+            (truth_cycles[-1] - truth_cycles[0]) * PERIOD / (wall[-1] - wall[0])
+            if len(wall) > 1 and wall[-1] > wall[0]
+            else float("nan")
+        ),
+        "missed_cycles": sum(1 for k in truth_cycles if k not in commands),
+        "rms_joint_error": _rms(joint_error),
+        "max_joint_error": float(np.max(np.abs(joint_error))) if joint_error.size else 0.0,
+        "contact_cycles": int(contact.sum()),
+        "rms_force_error": _rms((true_normal - desired_force)[contact]),
+        "max_force_error": float(np.max(np.abs((true_normal - desired_force)[contact])))
+        if contact.any() else 0.0,
+        "mean_desired_force": float(np.mean(desired_force[contact])) if contact.any() else 0.0,
+        "min_true_normal_force": float(np.min(true_normal[contact])) if contact.any() else 0.0,
+        "rms_measured_force_error": _rms((measured_normal - desired_force)[contact]),
+        "rms_velocity_estimate_error": _rms(np.nan_to_num(s["v_est"] - s["v"])[active]),
+        "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) else 0.0,
+    }  # fmt: skip
+    out_dir.mkdir(parents=True, exist_ok=True)
+    summary["figures"] = [str(p) for p in figures(s, contact, true_normal, measured_normal,
+                                                      desired_force, tip, out_dir)]  # fmt: skip
+    return summary
+
+
+def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: NDArray,
+            desired_force: NDArray, tip: NDArray, out_dir: Path) -> list[Path]:  # fmt: skip
+    """Planned vs executed joints, tip path, contact force, velocity estimate (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = s["cycle"] * PERIOD
+    paths = []
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(t, s["q_d"][:, j], "b", label="desired (controller reference)")
+        ax.plot(t, s["q"][:, j], "r--", label="actual (simulator truth)")
+        ax.set_ylabel(f"q{j + 1} (rad)")
+        ax.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("sim time (s)")
+    fig.suptitle("Joints: desired vs actual (cf. thesis Figs. 4.7-4.8)")
+    paths.append(out_dir / "joints.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    ax.plot(t[contact], desired_force[contact], "b", label="desired")
+    ax.plot(t[contact], measured_normal[contact], "g", alpha=0.6, label="measured (JR3 node)")
+    ax.plot(t[contact], true_normal[contact], "r--", label="true (simulator)")
+    ax.set(xlabel="sim time (s)", ylabel="normal contact force (N)",
+           title="Contact force (cf. thesis Fig. 4.9)")  # fmt: skip
+    ax.grid(True)
+    ax.legend(fontsize=8)
+    paths.append(out_dir / "contact_force.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    if len(tip):
+        ax.plot(tip[:, 0], tip[:, 1], "r")
+        ax.plot(tip[0, 0], tip[0, 1], "ko", label="start")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="Tip path on the surface (simulator truth)")
+    ax.axis("equal")
+    ax.grid(True)
+    paths.append(out_dir / "tip_path.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+
+    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
+    for j, ax in enumerate(axes):
+        ax.plot(t, s["v"][:, j], "k", label="true")
+        ax.plot(t, s["v_est"][:, j], "m--", label="estimated")
+        ax.set_ylabel(f"q̇{j + 1} (rad/s)")
+        ax.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("sim time (s)")
+    fig.suptitle("Joint velocity: estimate vs ground truth")
+    paths.append(out_dir / "velocity_estimate.png")
+    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    plt.close("all")
+    return paths
+
+
+def summary_table(summary: dict) -> str:
+    """The short table the main job prints."""
+    a = summary.get("analysis", {})
+    cal = summary.get("calibration", {})
+    nan = float("nan")
+
+    def number(key: str, scale: float = 1.0, fmt: str = ".3f") -> str:
+        return format(a.get(key, nan) * scale, fmt)
+
+    com = np.round(cal.get("mass_com", [nan] * 3), 5).tolist()
+    rows = [
+        ("scenario / law", f"{summary.get('scenario')} / {summary.get('law')}"),
+        ("completed", str(summary.get("completed"))),
+        ("RMS joint error", number("rms_joint_error", 1e3) + " mrad"),
+        ("RMS normal-force error (true)", number("rms_force_error") + " N"),
+        ("max normal-force error (true)", number("max_force_error") + " N"),
+        ("RMS force error (measured)", number("rms_measured_force_error") + " N"),
+        ("mean desired force", number("mean_desired_force", fmt=".2f") + " N"),
+        ("tip height spread in contact", number("tip_height_spread", fmt=".2e") + " m"),
+        ("RMS velocity-estimate error", number("rms_velocity_estimate_error", fmt=".4f") + " r/s"),
+        ("real-time factor", number("real_time_factor", fmt=".2f")),
+        ("missed cycles", f"{a.get('missed_cycles', 'n/a')} of {a.get('cycles', 'n/a')}"),
+        ("JR3 calibration", f"m = {cal.get('mass', nan):.4f} kg, m·c = {com} kg·m"),
+    ]
+    width = max(len(k) for k, _ in rows)
+    return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def run(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(description="Figures and summary of a recorded run")
+    parser.add_argument("bag", type=Path, help="rosbag2 directory (MCAP or sqlite3)")
+    parser.add_argument("--contacts", type=int, default=1, help="1: plane, 2: walls, 0: free")
+    parser.add_argument("--output-dir", type=Path, default=None, help="default: beside the bag")
+    args = parser.parse_args(argv)
+    out = args.output_dir or args.bag.parent
+    summary = analyse(args.bag, out, args.contacts)
+    (out / "analysis.json").write_text(json.dumps(summary, indent=2))
+    print(summary_table({"analysis": summary}))
+
+
+def main() -> None:
+    from wam_description.node_support import run_script
+
+    run_script(run)

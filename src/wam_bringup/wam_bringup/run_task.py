@@ -1,0 +1,411 @@
+"""``run_task``: the main job — a compliant-motion task on the simulated WAM, end to end.
+
+Starts the node set of ``config/system.yaml`` (each node in its own process, from its
+installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
+``bag_recorder``, then, through the nodes' services and actions as a user's script would:
+
+1. enables the driver's outputs (``wam/driver/enable``);
+2. calibrates the JR3 (``wam/ft/calibrate``) while the controller moves the arm slowly
+   through the calibration poses in free motion;
+3. sets the scenario's environment in the simulator and moves the arm to the task's start;
+4. plans the joint paths with the tip on the surface (``wam/plan_trajectory``) — §4.4 plane
+   (default) and Example 2.3 sphere — or solves Eq. 4.5.1 on the two walls (§4.5);
+5. executes the hybrid goal with its desired contact forces
+   (``wam/execute_hybrid_trajectory``), showing progress;
+6. leaves contact, stops every process (SIGINT, by PID) and writes the run folder: the
+   rosbag2 bag, ``summary.json``, the figures (:mod:`wam_bringup.analysis`), and prints the
+   summary table. Ctrl-C stops the processes too and still analyses what was recorded.
+
+Usage: ``run_task [--scenario plane|sphere|walls] [--duration S] [--law LAW]
+[--timing-mode lockstep|real_time] [--disturbances none|thesis|all] [--output-dir DIR]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point, Vector3, Wrench
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from wam_bringup import analysis, scenarios
+from wam_bringup.recorder_node import ALL_SUBSCRIBED
+from wam_bringup.system import node_set
+from wam_bringup.task import Segment, min_jerk_segment, pose_tour
+from wam_description import names
+from wam_description.node_process import NodeProcess
+from wam_description.node_support import run_script, seconds
+from wam_drivers.poses import CALIBRATION_POSES
+from wam_interfaces.action import ExecuteHybridTrajectory
+from wam_interfaces.msg import ContactModel
+from wam_interfaces.srv import (
+    CalibrateForceSensor,
+    PlanConstrainedTrajectory,
+    SetDisturbances,
+    SetEnvironment,
+)
+
+STARTUP_TIMEOUT = 60.0  # s for every node to come up
+CALL_TIMEOUT = 60.0  # s per service call (planning included)
+DISTURBANCES = {
+    "none": SetDisturbances.Request(),
+    # §4.4: white-noise joint torques; plus the sensor noise a real JR3 has
+    "thesis": SetDisturbances.Request(torque_noise=True, sensor_noise=True),
+    "all": SetDisturbances.Request(
+        torque_ripple=True, joint_friction=True, torque_noise=True, sensor_noise=True
+    ),
+}
+
+
+def workspace_install() -> Path:
+    """The install tree this executable runs from (``install/<pkg>/lib/<pkg>/run_task``)."""
+    return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
+
+
+class TaskClient(Node):
+    """The main job's ROS side: service and action clients, the latest estimated state."""
+
+    def __init__(self) -> None:
+        super().__init__("run_task")
+        self.state: np.ndarray | None = None
+        self.action = ActionClient(
+            self, ExecuteHybridTrajectory, names.EXECUTE_HYBRID_TRAJECTORY_ACTION
+        )
+        self.create_subscription(
+            JointState,
+            names.JOINT_STATES_ESTIMATED_TOPIC,
+            self._on_state,
+            QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
+        self.executor_ = SingleThreadedExecutor()
+        self.executor_.add_node(self)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set() and rclpy.ok():
+            self.executor_.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(2.0)
+        self.destroy_node()
+
+    def _on_state(self, msg: JointState) -> None:
+        self.state = np.asarray(msg.position, dtype=float)
+
+    def wait_for_state(self, timeout: float) -> np.ndarray:
+        deadline = time.monotonic() + timeout
+        while self.state is None:
+            if time.monotonic() > deadline:
+                raise RuntimeError("no estimated joint state arrived: is the loop running?")
+            time.sleep(0.05)
+        return self.state.copy()
+
+    def call(self, srv_type: Any, name: str, request: Any, timeout: float = CALL_TIMEOUT) -> Any:
+        client = self.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise RuntimeError(f"service {name} is not available")
+            future = client.call_async(request)
+            if not _wait(future, timeout):
+                raise RuntimeError(f"service {name} did not answer within {timeout} s")
+            return future.result()
+        finally:
+            self.destroy_client(client)
+
+    def execute(self, segment: Segment, contact: ContactModel, progress) -> Any:
+        """Send ``segment`` as a goal and wait for its result, reporting progress."""
+        if not self.action.wait_for_server(timeout_sec=CALL_TIMEOUT):
+            raise RuntimeError(f"action {names.EXECUTE_HYBRID_TRAJECTORY_ACTION} not available")
+        goal = goal_message(segment, contact)
+        sent = self.action.send_goal_async(
+            goal, feedback_callback=lambda m: progress(seconds(m.feedback.time_from_start))
+        )
+        if not _wait(sent, CALL_TIMEOUT) or not sent.result().accepted:
+            raise RuntimeError(f"the controller refused the goal '{segment.name}'")
+        result = sent.result().get_result_async()
+        while not result.done():  # as long as the task runs (lockstep: load-dependent)
+            time.sleep(0.05)
+        return result.result().result
+
+
+def _wait(future, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return future.done()
+
+
+def _duration(t: float) -> Duration:
+    ns = round(t * 1e9)
+    return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def goal_message(segment: Segment, contact: ContactModel) -> ExecuteHybridTrajectory.Goal:
+    """The action goal of ``segment`` (free motion: no wrenches, environment NONE)."""
+    goal = ExecuteHybridTrajectory.Goal()
+    goal.trajectory = JointTrajectory(joint_names=list(names.JOINT_NAMES))
+    goal.trajectory.header.frame_id = names.BASE_FRAME
+    goal.trajectory.points = [
+        JointTrajectoryPoint(
+            positions=q.tolist(),
+            velocities=v.tolist(),
+            accelerations=a.tolist(),
+            time_from_start=_duration(float(t)),
+        )
+        for t, q, v, a in zip(
+            segment.times,
+            segment.positions,
+            segment.velocities,
+            segment.accelerations,
+            strict=True,
+        )
+    ]
+    if segment.in_contact:
+        goal.desired_wrenches = [
+            Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]), torque=Vector3(x=w[3], y=w[4], z=w[5]))
+            for w in segment.wrenches.tolist()
+        ]
+        goal.contact_model = contact
+    else:
+        goal.contact_model = ContactModel(type=ContactModel.NONE)
+    goal.contact_model.header.frame_id = names.BASE_FRAME
+    return goal
+
+
+def contact_model(environment: scenarios.Surfaces) -> ContactModel:
+    model = ContactModel(type=environment.type)
+    model.header.frame_id = names.BASE_FRAME
+    model.surface_points = [Point(x=p[0], y=p[1], z=p[2]) for p in environment.points.tolist()]
+    model.surface_normals = [Vector3(x=n[0], y=n[1], z=n[2]) for n in environment.normals.tolist()]
+    return model
+
+
+class MainJob:
+    """The steps of the main job, each printed as it starts (with progress for long ones)."""
+
+    def __init__(self, args: argparse.Namespace, run_dir: Path) -> None:
+        self.args, self.run_dir = args, run_dir
+        self.scenario = scenarios.SCENARIOS[args.scenario]
+        self.processes: list[NodeProcess] = []
+        self.summary: dict[str, Any] = {
+            "scenario": args.scenario,
+            "law": args.law,
+            "timing_mode": args.timing_mode,
+            "disturbances": args.disturbances,
+            "segments": {},
+        }
+        self.client: TaskClient | None = None
+        self.started = time.monotonic()
+
+    def say(self, text: str) -> None:
+        print(f"[{time.monotonic() - self.started:6.1f} s] {text}", flush=True)
+
+    # --- processes ----------------------------------------------------------------------
+    def start_nodes(self, namespace: str) -> None:
+        install, logs = workspace_install(), self.run_dir / "logs"
+        values = {
+            "payload": self.scenario.payload,
+            "timing_mode": self.args.timing_mode,
+            "law": self.args.law,
+        }
+        remap = ["-r", f"__ns:={namespace}"] if namespace != "/" else []
+        recorder = NodeProcess(
+            install,
+            "wam_bringup",
+            "bag_recorder",
+            [
+                "--ros-args",
+                *remap,
+                "-p",
+                f"output:={self.run_dir / 'bag'}",
+                "-p",
+                f"topics:=[{', '.join(analysis.recorded_topics(self.scenario.contacts))}]",
+            ],
+            logs,
+        )
+        self.processes.append(recorder)
+        for node in node_set(values):
+            self.say(f"starting {node.package} {node.executable}")
+            self.processes.append(
+                NodeProcess(
+                    install, node.package, node.executable, [*node.ros_arguments(), *remap], logs
+                )
+            )
+        deadline = time.monotonic() + STARTUP_TIMEOUT
+        for process in self.processes[1:]:
+            while "publishes:" not in process.output():
+                if not process.alive() or time.monotonic() > deadline:
+                    raise RuntimeError(f"{process.name} did not start:\n{process.output()}")
+                time.sleep(0.1)
+        while ALL_SUBSCRIBED not in recorder.output():
+            if not recorder.alive() or time.monotonic() > deadline:
+                raise RuntimeError(f"bag_recorder did not subscribe:\n{recorder.output()}")
+            time.sleep(0.1)
+
+    def stop_nodes(self) -> None:
+        for process in reversed(self.processes):  # the recorder last: it sees everything
+            status = process.stop(timeout=20.0)
+            if status != 0:
+                self.say(f"{process.name} exited with status {status} (log: {process.log_path})")
+
+    # --- steps ---------------------------------------------------------------------------
+    def run(self) -> None:
+        client = self.client = TaskClient()
+        self.start_nodes(client.get_namespace())
+        reply = client.call(SetBool, names.DRIVER_ENABLE_SERVICE, SetBool.Request(data=True))
+        if not reply.success:
+            raise RuntimeError(f"driver refused to enable its outputs: {reply.message}")
+        client.call(SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE,
+                    DISTURBANCES[self.args.disturbances])  # fmt: skip
+        self.calibrate()
+        environment = self.scenario.environment()
+        start = self.scenario.start
+        self.free_move("approach", start, 2.0)
+        request = SetEnvironment.Request(environment=contact_model(environment))
+        reply = client.call(SetEnvironment, names.SIM_SET_ENVIRONMENT_SERVICE, request)
+        if not reply.success:
+            raise RuntimeError(f"simulator refused the environment: {reply.message}")
+        self.say(f"environment: {reply.message}")
+        segment = self.scenario.segment(self.plan, self.args.duration)
+        self.execute(segment, environment)
+        self.free_move("leave contact", self.scenario.leave(client.wait_for_state(5.0)), 1.0)
+
+    def calibrate(self) -> None:
+        self.say("JR3 calibration: slow tour of the calibration poses, readings at rest")
+        q = self.client.wait_for_state(30.0)
+        tour = pose_tour("calibration", q, CALIBRATION_POSES, move=1.0, dwell=0.6)
+        done: dict[str, Any] = {}
+
+        def collect() -> None:
+            request = CalibrateForceSensor.Request(min_samples=0, timeout=tour.duration + 30.0)
+            done["reply"] = self.client.call(
+                CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, request,
+                timeout=tour.duration + 60.0,
+            )  # fmt: skip
+
+        collector = threading.Thread(target=collect, daemon=True)
+        collector.start()
+        self.execute(tour, None)
+        collector.join(120.0)
+        reply = done.get("reply")
+        if reply is None or not reply.success:
+            raise RuntimeError(f"calibration failed: {getattr(reply, 'message', 'no reply')}")
+        self.summary["calibration"] = {
+            "mass": reply.mass,
+            "mass_com": [reply.mass_com.x, reply.mass_com.y, reply.mass_com.z],
+            "bias": [
+                reply.bias.force.x, reply.bias.force.y, reply.bias.force.z,
+                reply.bias.torque.x, reply.bias.torque.y, reply.bias.torque.z,
+            ],
+            "residual": reply.residual,
+            "samples": reply.samples,
+            "message": reply.message,
+        }  # fmt: skip
+        self.say(f"calibration: {reply.message}")
+
+    def free_move(self, name: str, target: np.ndarray, duration: float) -> None:
+        q = self.client.wait_for_state(5.0)
+        self.execute(min_jerk_segment(name, q, target, duration, dwell=0.3), None)
+
+    def plan(
+        self, request: PlanConstrainedTrajectory.Request
+    ) -> PlanConstrainedTrajectory.Response:
+        self.say(f"planning: {request.constraint} constraint, {request.duration} s")
+        reply = self.client.call(PlanConstrainedTrajectory, names.PLAN_TRAJECTORY_SERVICE, request)
+        if not reply.success:
+            raise RuntimeError(f"planning failed: {reply.message}")
+        self.say(f"planned: cost {reply.cost:.4g}, {reply.iterations} Newton iterations, "
+                 f"{reply.solve_time:.2f} s")  # fmt: skip
+        self.summary.setdefault("plans", []).append(
+            {"cost": reply.cost, "iterations": reply.iterations, "solve_time": reply.solve_time,
+             "max_constraint_violation": reply.max_constraint_violation}
+        )  # fmt: skip
+        return reply
+
+    def execute(self, segment: Segment, environment: scenarios.Surfaces | None) -> None:
+        duration = segment.duration
+        self.say(f"executing '{segment.name}' ({duration:.1f} s of robot time)")
+        shown = [-1]
+
+        def progress(t: float) -> None:
+            percent = int(100 * t / duration) // 10 * 10
+            if percent > shown[0]:
+                shown[0] = percent
+                print(f"    {segment.name}: {percent:3d} %", flush=True)
+
+        contact = contact_model(environment) if environment is not None else None
+        result = self.client.execute(segment, contact, progress)
+        self.summary["segments"][segment.name] = {
+            "success": result.success,
+            "message": result.message,
+            "rms_position_error": result.rms_position_error,
+            "max_position_error": result.max_position_error,
+            "rms_force_error": result.rms_force_error,
+            "max_force_error": result.max_force_error,
+            "missed_control_cycles": result.missed_control_cycles,
+            "executed_cycles": result.executed_cycles,
+        }
+        if not result.success:
+            raise RuntimeError(f"'{segment.name}' failed: {result.message}")
+
+    def finish(self, completed: bool) -> dict[str, Any]:
+        if self.client is not None:
+            self.client.close()
+        self.stop_nodes()
+        self.summary["completed"] = completed
+        self.summary["wall_time"] = time.monotonic() - self.started
+        bag = self.run_dir / "bag"
+        if bag.exists():
+            self.say("analysing the bag")
+            self.summary["analysis"] = analysis.analyse(bag, self.run_dir, self.scenario.contacts)
+        (self.run_dir / "summary.json").write_text(json.dumps(self.summary, indent=2))
+        return self.summary
+
+
+def run(argv: list[str]) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scenario", choices=sorted(scenarios.SCENARIOS), default="plane")
+    parser.add_argument("--duration", type=float, default=4.0, help="task motion time (s)")
+    parser.add_argument("--law", default="joint_space",
+                        choices=("joint_space", "fisher", "operational_space"))  # fmt: skip
+    parser.add_argument("--timing-mode", default="lockstep", choices=("lockstep", "real_time"))
+    parser.add_argument("--disturbances", default="thesis", choices=sorted(DISTURBANCES))
+    parser.add_argument("--output-dir", type=Path, default=Path("runs"))
+    args = parser.parse_args(argv)
+    run_dir = args.output_dir / time.strftime(f"task-{args.scenario}-%Y%m%d-%H%M%S")
+    (run_dir / "logs").mkdir(parents=True)
+    job = MainJob(args, run_dir)
+    job.say(f"run folder {run_dir}")
+    completed = False
+    try:
+        job.run()
+        completed = True
+    except RuntimeError as err:
+        job.say(f"error: {err}")
+    finally:
+        summary = job.finish(completed)
+        print(analysis.summary_table(summary))
+        job.say(f"done: {run_dir}")
+    if not completed:
+        raise SystemExit(1)
+
+
+def main() -> None:
+    run_script(run)

@@ -1,0 +1,192 @@
+"""The main job's scenarios: surface, start pose, planned or solved reference, forces.
+
+* ``plane`` (default, §4.4, Figs. 4.6–4.9): the pawn's tip on a horizontal plane through its
+  position at the simulator's start pose. ``planner_node`` plans two pieces under the plane
+  constraint — out to one side and back across to the other — so the tip draws an S while
+  the body (joint 1) swings; the normal force fluctuates as ``5 + 2 sin(2π·1 Hz t)`` N.
+* ``sphere`` (Example 2.3, Figs. 2.10–2.12): the tip on the example's sphere, planned by
+  ``planner_node``; the simulator has no sphere to touch, so it is executed in free motion.
+* ``walls`` (§4.5, Fig. 4.12, Eq. 4.5.1): the dumbbell in the V of two perpendicular vertical
+  walls, rod-centre height and twist sinusoidal, f₁ = 8 + 3 sin(2π·0.8 Hz t) N,
+  f₂ = 6 N, z and θ at 1.25 × 0.8 = 1 Hz.
+
+The geometry (start poses, surfaces) is the simulator's (:mod:`wam_sim.scenarios`), the one
+definition of the thesis' set-ups.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from wam_bringup.task import (
+    Segment,
+    concatenate,
+    min_jerk_segment,
+    plane_segments,
+    ramped,
+    walls_segment,
+)
+from wam_description import names
+from wam_description.model import shared_model
+from wam_description.node_support import seconds
+from wam_interfaces.msg import ContactModel
+from wam_interfaces.srv import PlanConstrainedTrajectory
+from wam_sim import scenarios as sim_scenarios
+
+WEIGHTS = {  # Example 2.3's weights (α, β, γ and the alignment weight of Eq. 2.5.9)
+    "normal_alignment_weight": 1.0,
+    "ee_speed_weight": 0.5,
+    "joint_speed_weight": 2.5e-4,
+    "joint_acceleration_weight": 5e-7,
+}
+LIFT = 0.03  # m: leaving contact, the tip rises this far along the normal
+Planner = Callable[[PlanConstrainedTrajectory.Request], PlanConstrainedTrajectory.Response]
+
+
+@dataclass(frozen=True)
+class Surfaces:
+    """A ContactModel's content: type and one point and outward normal per surface."""
+
+    type: int
+    points: NDArray
+    normals: NDArray
+
+
+def plan_arrays(reply: PlanConstrainedTrajectory.Response):
+    """(times, q, q̇, q̈) of a planner reply."""
+    points = reply.trajectory.points
+    return (
+        np.array([seconds(p.time_from_start) for p in points]),
+        np.array([p.positions for p in points]),
+        np.array([p.velocities for p in points]),
+        np.array([p.accelerations for p in points]),
+    )
+
+
+def plan_request(start: NDArray, goal: NDArray, duration: float, constraint: str,
+                 parameters: list[float]) -> PlanConstrainedTrajectory.Request:  # fmt: skip
+    request = PlanConstrainedTrajectory.Request(
+        start_positions=list(map(float, start)),
+        goal_positions=list(map(float, goal)),
+        duration=float(duration),
+        constraint=constraint,
+        constraint_parameters=parameters,
+        enforce_joint_limits=True,
+        project_endpoints=True,
+        **WEIGHTS,
+    )
+    return request
+
+
+def lift(payload: str, q: NDArray, normal: NDArray, height: float = LIFT) -> NDArray:
+    """Joint angles with the tip ``height`` m further along ``normal`` (least-norm Newton)."""
+    wam = shared_model(payload)
+    target = wam.frame_position(q, names.TIP_FRAME) + height * np.asarray(normal)
+    q = np.array(q, dtype=float)
+    for _ in range(20):
+        error = target - wam.frame_position(q, names.TIP_FRAME)
+        if np.linalg.norm(error) < 1e-9:
+            break
+        q += np.linalg.pinv(wam.frame_jacobian(q, names.TIP_FRAME)[:3]) @ error
+    return q
+
+
+class Plane:
+    payload, contacts = "pawn", 1
+    start = sim_scenarios.Q_PLANE
+    swing = (np.array([0.35, 0.12, 0.0, -0.25]), np.array([-0.35, -0.12, 0.0, 0.25]))
+    mean_force, force_amplitude, force_frequency, ramp_time = 5.0, 2.0, 1.0, 0.5
+
+    def environment(self) -> Surfaces:
+        env = sim_scenarios.plane_under_tip(self.start)
+        return Surfaces(
+            ContactModel.PLANE,
+            np.array([s.point for s in env.surfaces]),
+            np.array([s.normal for s in env.surfaces]),
+        )
+
+    def segment(self, plan: Planner, duration: float) -> Segment:
+        surfaces = self.environment()
+        normal, point = surfaces.normals[0], surfaces.points[0]
+        parameters = [*normal.tolist(), float(normal @ point)]
+        pieces, q = [], self.start
+        for offset in self.swing:
+            reply = plan(plan_request(q, q + offset, duration / 2, "plane", parameters))
+            pieces.append(plan_arrays(reply))
+            q = pieces[-1][1][-1]
+        return plane_segments(
+            pieces,
+            normal,
+            self.mean_force,
+            self.force_amplitude,
+            self.force_frequency,
+            self.ramp_time,
+        )
+
+    def leave(self, q: NDArray) -> NDArray:
+        return lift(self.payload, q, self.environment().normals[0])
+
+
+class Sphere:
+    payload, contacts = "pawn", 0
+    centre, radius = np.array([0.6, 0.0, 0.0]), 0.3
+    start = np.array([1.3, 0.6, -1.2, 2.3])  # Example 2.3's start seed
+    goal = np.array([1.5, 1.7, -1.6, 2.3])
+
+    def environment(self) -> Surfaces:
+        return Surfaces(ContactModel.NONE, np.zeros((0, 3)), np.zeros((0, 3)))
+
+    def segment(self, plan: Planner, duration: float) -> Segment:
+        parameters = [*self.centre.tolist(), self.radius]
+        t, q, v, a = plan_arrays(plan(plan_request(self.start, self.goal, duration, "sphere",
+                                                   parameters)))  # fmt: skip
+        planned = Segment("Example 2.3 on the sphere", t, q, v, a)
+        back = min_jerk_segment("back", q[-1], q[0], 2.0, dwell=0.2)
+        return concatenate("Example 2.3 on the sphere (free motion)", [planned, back])
+
+    def leave(self, q: NDArray) -> NDArray:
+        return q
+
+
+class Walls:
+    payload, contacts = "dumbbell", 2
+    start = sim_scenarios.Q_WALLS
+    z_magnitude, theta_magnitude, motion_frequency = 0.02, 0.05, 1.0
+    f1, f2 = (8.0, 3.0, 0.8), 6.0
+
+    def environment(self) -> Surfaces:
+        env = sim_scenarios.walls_at_spheres(self.start)
+        return Surfaces(
+            ContactModel.DUAL_WALLS,
+            np.array([s.point for s in env.surfaces]),
+            np.array([s.normal for s in env.surfaces]),
+        )
+
+    def segment(self, plan: Planner, duration: float) -> Segment:
+        env = sim_scenarios.walls_at_spheres(self.start)
+        normals = np.array([s.normal for s in env.surfaces])
+        z0 = shared_model(self.payload).frame_position(self.start)[2]
+        theta0 = sim_scenarios.twist(self.start)
+        motion = walls_segment(
+            lambda z, th, guess: sim_scenarios.walls_configuration(env, z, th, guess),
+            self.start,
+            normals,
+            sim_scenarios.sphere_centres,
+            duration,
+            (z0, self.z_magnitude, self.motion_frequency),
+            (theta0, self.theta_magnitude, self.motion_frequency),
+            self.f1,
+            self.f2,
+        )
+        return ramped(motion, 0.5)
+
+    def leave(self, q: NDArray) -> NDArray:
+        normals = self.environment().normals
+        return lift(self.payload, q, normals.sum(axis=0) / np.linalg.norm(normals.sum(axis=0)))
+
+
+SCENARIOS = {"plane": Plane(), "sphere": Sphere(), "walls": Walls()}
