@@ -16,8 +16,8 @@ controller_node:
     task_ki: [20.0, 20.0, 20.0, 20.0, 20.0, 20.0]
     task_integral_limit: [5.0, 5.0, 5.0, 5.0, 5.0, 5.0]
     torque_limit: [60.0, 80.0, 50.0, 25.0] # N·m: commands saturate here (<= the cable limits)
-    hold_kp: [100.0, 100.0, 100.0, 100.0]  # 1/s²: holding a pose with no goal (or after an abort)
-    hold_kv: [20.0, 20.0, 20.0, 20.0]      # 1/s
+    hold_kp: [400.0, 400.0, 400.0, 400.0]  # 1/s²: holding a pose with no goal (or after an abort)
+    hold_kv: [40.0, 40.0, 40.0, 40.0]      # 1/s
     stale_cycles: 20               # a contact goal aborts when the newest wrench is older (cycles)
     state_timeout: 0.1             # s (wall clock) without a joint state: a running goal aborts
     max_force: 40.0                # N: a contact force beyond it aborts the goal

@@ -5,7 +5,9 @@ Subscribes ``wam/joint_states_estimated`` (``sensor_msgs/JointState``: q and q̇
 frame ``wam_base``: the wrench the surface exerts on the probe, moment about the base origin).
 Publishes ``wam/joint_torque_command`` (``JointTorqueCommand``, ``cycle`` = k of the state it
 was computed from): exactly one command per arriving state (event-driven, so it runs in
-lockstep with the simulator and in real time with the driver), never from a timer.
+lockstep with the simulator and in real time with the driver), never from a timer. A state
+of the cycle already answered (a resend) gets the same command again; an older one is rejected
+while a goal runs (with no goal, time going back is taken as a restarted source).
 
 Action ``wam/execute_hybrid_trajectory`` (``ExecuteHybridTrajectory``): a goal is validated
 (``wam_hybrid_control.execution``: lengths, finite values, increasing times, limits, first
@@ -164,7 +166,7 @@ class ControllerNode(Node):
         self.period = float(p["control_period"])
         self.q = self.v = self.wrench = None
         self.state_cycle = self.wrench_cycle = None
-        self.state_wall = 0.0
+        self.state_wall = self.goal_wall = 0.0
         self.active: ActiveGoal | None = None
         self.status = {"commands": 0, "goals_succeeded": 0, "goals_aborted": 0, "goals_canceled": 0}
         self.command = JointTorqueCommand()
@@ -245,6 +247,19 @@ class ControllerNode(Node):
             self.reject("joint_state", err)
             return
         t, cycle = self._cycle(msg.header.stamp)
+        if self.state_cycle is not None and cycle <= self.state_cycle:
+            if cycle == self.state_cycle:  # a resend: our command may have been lost
+                self.pub.publish(self.command)
+                return
+            if self.active is not None:
+                self.reject(
+                    "joint_state",
+                    InputError(
+                        f"cycle {cycle} is older than cycle {self.state_cycle} (out of order)"
+                    ),
+                )
+                return
+            self.get_logger().info(f"state time went back to cycle {cycle}: restarted source")
         self.q, self.v, self.state_cycle, self.state_wall = q, v, cycle, time.monotonic()
         tau, outcome = self.controller.step(
             q, v, t, cycle, self.wrench, self.wrench_cycle, self.period
@@ -332,6 +347,7 @@ class ControllerNode(Node):
             self._finish("aborted", "preempted by a newer goal")
         self.controller.start(goal)
         active = self.active = ActiveGoal(handle)
+        self.goal_wall = time.monotonic()
         self.get_logger().info(
             f"executing {len(goal.times)} points over {goal.duration:.3f} s "
             f"({'free motion' if goal.contacts is None else 'contact'})"
@@ -352,8 +368,9 @@ class ControllerNode(Node):
         return CancelResponse.ACCEPT
 
     def check_state_age(self) -> None:
-        """Watchdog: a running goal without joint states for ``state_timeout`` s aborts."""
-        age = time.monotonic() - self.state_wall
+        """Watchdog: a running goal without joint states for ``state_timeout`` s (since the
+        newest state or the goal's start) aborts."""
+        age = time.monotonic() - max(self.state_wall, self.goal_wall)
         if self.active is not None and age > self.state_timeout:
             self.controller.stop(self.q)
             self._finish("aborted", f"stale joint state: none for {age:.3f} s")

@@ -30,9 +30,9 @@ import numpy as np
 from wam_description import names
 from wam_description.model import WamModel
 from wam_description.rejections import InputError
-from wam_hybrid_control.contact import joint_constraint_basis, point_contact_basis
 from wam_hybrid_control.hybrid_law import Gains, JointSpaceHybridLaw, PointContacts, Reference
 from wam_hybrid_control.operational_space import OperationalSpaceHybridLaw
+from wam_hybrid_control.terms import ModelTerms
 
 LAWS = ("joint_space", "fisher", "operational_space")
 CONTACT_NONE, CONTACT_PLANE, CONTACT_DUAL_WALLS = 0, 1, 2  # wam_interfaces/ContactModel.type
@@ -79,6 +79,11 @@ class HybridGoal:
 
 
 def _matrix(name: str, rows, width: int, count: int) -> np.ndarray:
+    if len(rows) != count:
+        raise InputError(f"{name}: need {count} points, got {len(rows)}")
+    for i, row in enumerate(rows):
+        if len(row) != width:
+            raise InputError(f"{name}: point {i} has {len(row)} values, need {width}")
     values = np.asarray(rows, dtype=float)
     if values.shape != (count, width):
         raise InputError(f"{name}: need {count} points of {width} values, got shape {values.shape}")
@@ -141,19 +146,36 @@ def make_goal(
     return HybridGoal(times, q, v, a, wrench_rows, contacts)
 
 
-def contact_forces(wam: WamModel, goal: HybridGoal, k: int, data) -> tuple[np.ndarray, float]:
-    """Normal forces ``λ`` of knot ``k``'s desired wrench and the relative residual of
-    Eq. 4.3.23, ``|(I − N_j N_jᵀ) J_tipᵀ ŵ_d| / (1 + |J_tipᵀ ŵ_d|)``."""
-    q = goal.q[k]
-    tip = wam.frame_position(q, names.TIP_FRAME, data)
-    points = np.array([wam.frame_position(q, f, data) for f in goal.contacts.frames])
-    N = point_contact_basis(points - tip, goal.contacts.normals)  # about the tip
-    J = wam.frame_jacobian(q, names.TIP_FRAME, data=data)  # at the tip, base axes
-    torque = J.T @ goal.wrenches[k]
-    Nj = joint_constraint_basis(J, N)
-    residual = np.linalg.norm(torque - Nj @ (Nj.T @ torque)) / (1.0 + np.linalg.norm(torque))
-    forces = np.linalg.lstsq(N, goal.wrenches[k], rcond=None)[0]
-    return forces, float(residual)
+def contact_forces(wam: WamModel, goal: HybridGoal) -> tuple[np.ndarray, np.ndarray]:
+    """Normal forces ``λ`` (K×m) of the goal's desired wrenches and the relative residual of
+    Eq. 4.3.23 at every knot, ``|(I − P_j) J_tipᵀ ŵ_d| / (1 + |J_tipᵀ ŵ_d|)`` (``P_j`` the
+    orthogonal projector onto ``𝒩_j = Image(Jᵀ N)``), vectorised over the knots."""
+    terms = ModelTerms(wam, points=goal.contacts.frames)
+    count, m = len(goal.times), len(goal.contacts.frames)
+    J, J_tip = np.empty((count, 6, wam.nq)), np.empty((count, 6, wam.nq))
+    points, tips = np.empty((count, m, 3)), np.empty((count, 1, 3))
+    zero = np.zeros(wam.nq)
+    for k, q in enumerate(goal.q):
+        terms.update(q, zero)
+        J[k], J_tip[k], points[k], tips[k, 0] = terms.J, terms.J_point, terms.points, terms.position
+    normals, wrenches = goal.contacts.normals, goal.wrenches
+    torque = np.einsum("kij,ki->kj", J_tip, wrenches)  # the desired wrenches are about the tip
+
+    def basis(at: np.ndarray) -> np.ndarray:  # N of Eq. 4.2.6 per knot, K×6×m
+        moments = np.cross(at, normals[None])
+        stacked = np.concatenate([np.broadcast_to(normals, at.shape), moments], axis=2)
+        return stacked.transpose(0, 2, 1)
+
+    Y = np.einsum("kim,kij->kmj", basis(points), J)  # N_jᵀ per knot (full rank)
+    gram = np.einsum("kmj,knj->kmn", Y, Y)
+    coefficients = np.linalg.solve(gram, np.einsum("kmj,kj->km", Y, torque)[..., None])
+    in_Nj = np.einsum("kmj,km->kj", Y, coefficients[..., 0])
+    size = np.linalg.norm(torque, axis=1)
+    residual = np.linalg.norm(torque - in_Nj, axis=1) / (1.0 + size)
+    N_tip = basis(points - tips)
+    normal = np.einsum("kim,kin->kmn", N_tip, N_tip)
+    forces = np.linalg.solve(normal, np.einsum("kim,ki->km", N_tip, wrenches)[..., None])
+    return forces[..., 0], residual
 
 
 def check_goal(
@@ -169,19 +191,20 @@ def check_goal(
         )
     if goal.contacts is None:
         return
-    data = wam.create_data()
-    for k in range(len(goal.times)):
-        forces, residual = contact_forces(wam, goal, k, data)
-        if residual > settings.consistency_tolerance:
-            raise InputError(
-                f"desired wrench {k} does not comply with the contact model: Jᵀ f_cd leaves "
-                f"N_j by {residual:.3g} (relative; Eq. 4.3.23, tolerance "
-                f"{settings.consistency_tolerance})"
-            )
-        if np.any(forces < -1e-9):
-            raise InputError(f"desired wrench {k} pulls on a surface (normal forces {forces})")
-        if np.any(forces > settings.max_force):
-            raise InputError(f"desired wrench {k} exceeds max_force {settings.max_force} N")
+    forces, residual = contact_forces(wam, goal)
+    worst = int(np.argmax(residual))
+    if residual[worst] > settings.consistency_tolerance:
+        raise InputError(
+            f"desired wrench {worst} does not comply with the contact model: Jᵀ f_cd leaves "
+            f"N_j by {residual[worst]:.3g} (relative; Eq. 4.3.23, tolerance "
+            f"{settings.consistency_tolerance})"
+        )
+    pulling = np.flatnonzero(np.any(forces < -1e-9, axis=1))
+    if pulling.size:
+        k = int(pulling[0])
+        raise InputError(f"desired wrench {k} pulls on a surface (normal forces {forces[k]})")
+    if np.any(forces > settings.max_force):
+        raise InputError(f"desired wrenches exceed max_force {settings.max_force} N")
 
 
 class Sampler:
@@ -343,7 +366,7 @@ class HybridController:
             force_error = float(np.linalg.norm(measured[:3] - ref.wrench[:3]))
         self.statistics.add(position_error, force_error)
         outcome = Outcome("running", "", position_error, force_error, elapsed)
-        if elapsed >= self.goal.duration:
+        if elapsed >= self.goal.duration - 0.5 * dt:  # the last sample's cycle
             outcome.status, outcome.message = "succeeded", "trajectory executed"
             self.stop(self.goal.q[-1])
         return tau, outcome
