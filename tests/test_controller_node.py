@@ -357,3 +357,22 @@ def test_bad_parameter_stops_the_node_with_one_line(run_executable):
     assert result.returncode == 2
     assert "torque_limit" in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def test_live_parameters_take_effect_or_are_refused(plane_plant, parameters):
+    """A law switch applies to the next goal; a torque limit beyond the cables, a gain vector
+    of the wrong length and a read-only period are refused with the reason."""
+    plant = plane_plant
+    (result,) = parameters.set("controller_node", law="operational_space")
+    assert result.successful, result.reason
+    (result,) = parameters.set("controller_node", torque_limit=[500.0, 1.0, 1.0, 1.0])
+    assert not result.successful and "cable limits" in result.reason
+    (result,) = parameters.set("controller_node", kp=[1.0, 2.0])
+    assert not result.successful and "kp" in result.reason
+    (result,) = parameters.set("controller_node", control_period=0.002)
+    assert not result.successful and "read-only" in result.reason
+    _, result_future = send(plant, plane_goal(plant, seconds=0.2))
+    plant.run_until(result_future, 400)
+    response = result_future.result()
+    assert response.status == GoalStatus.STATUS_SUCCEEDED, response.result.message
+    assert response.result.max_position_error < 3e-3
