@@ -249,3 +249,16 @@ def test_bad_input_is_rejected_and_counted(start_node, client, tmp_path):
         what="3 + 3 rejections on /diagnostics",
     )
     assert len(client.contact) == published + 1
+
+
+def test_a_malformed_calibration_file_stops_the_node_with_one_line(start_node, tmp_path):
+    path = tmp_path / "jr3.yaml"
+    path.write_text("mass: 0.2\nmass_com: [0.0, 0.0]\nbias: [0, 0, 0, 0, 0, 0]\n")
+    node = start_node("wam_drivers", "jr3_node", "--ros-args", "-p", f"calibration_file:={path}")
+    end = time.monotonic() + 20
+    while node.alive() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert not node.alive()
+    last = node.output().strip().splitlines()[-1]
+    assert last.startswith(f"error: calibration file {path}: mass_com"), last
+    assert "Traceback" not in node.output()

@@ -139,3 +139,32 @@ def test_a_gap_restarts_the_filter(client):
     np.testing.assert_allclose(out.velocity, 0.0)  # restarted at the measurement
     np.testing.assert_allclose(out.position, measured(2000), atol=1e-12)
     spin_until(client.node, lambda: client.status.get("restarts") == "1", what="a restart")
+
+
+def test_live_parameters_restart_the_filter_or_are_refused(client, parameters):
+    for k in range(client.k + 1, 200):
+        client.exchange(k)
+    (result,) = parameters.set("velocity_estimator_node", estimator="kalman_cv")
+    assert result.successful, result.reason
+    out = client.exchange(200)  # a new filter: starts at the measurement, at rest
+    np.testing.assert_allclose(out.velocity, 0.0)
+    (result,) = parameters.set("velocity_estimator_node", **{"polynomial_fit.window": 2})
+    assert not result.successful and "must exceed the degree" in result.reason
+    (result,) = parameters.set("velocity_estimator_node", estimator="tachometer")
+    assert not result.successful and "not one of" in result.reason
+    for k in range(201, 400):
+        out = client.exchange(k)
+    np.testing.assert_allclose(out.velocity, VELOCITY, atol=0.1)  # kalman_cv, still running
+
+
+def test_bad_start_up_parameter_stops_with_one_line(start_node):
+    node = start_node(
+        "wam_drivers", "velocity_estimator_node", "--ros-args", "-p", "measurement_noise:=none"
+    )
+    end = time.monotonic() + 20
+    while node.alive() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert not node.alive()
+    lines = node.output().strip().splitlines()
+    assert lines[-1].startswith("error: parameter measurement_noise"), lines
+    assert "Traceback" not in node.output()
