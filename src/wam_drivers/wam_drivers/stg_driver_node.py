@@ -149,7 +149,7 @@ class StgDriverNode(Node):
         self.simulated = p["backend"] == "simulated"
         self.period = float(p["control_period"])
         self.driver = self._make_driver(p.values)
-        self.status = {}
+        self.status: dict[str, str] = {}  # the driver's counters, for /diagnostics
         self._make_messages()
         self._make_interfaces(float(p["diagnostics_period"]))
         self._sampled_at = time.monotonic()
@@ -197,6 +197,8 @@ class StgDriverNode(Node):
                 OutputSafety(int(p["watchdog_cycles"]), bool(p["enable_outputs_on_start"])),
             )
         except CardError as err:
+            if not self.simulated:
+                io.close()
             raise InputError(str(err)) from None
 
     # --- set-up --------------------------------------------------------------------------
