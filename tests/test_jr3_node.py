@@ -28,7 +28,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import seconds
 from wam_drivers.poses import CALIBRATION_POSES
 from wam_interfaces.srv import CalibrateForceSensor
-from wam_sim.sensors import ForceSensor
+from wam_sim.sensors import ForceSensor, probe_inertia
 
 T = 1e-3
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -58,7 +58,9 @@ class Sensor:
     """The simulator's JR3 with the probe at rest at joint angles q (seeded noise)."""
 
     def __init__(self, noise: bool) -> None:
-        self.model = ForceSensor(WAM.model, "pawn", BIAS, NOISE, np.random.default_rng(3))
+        self.model = ForceSensor(
+            WAM.model, probe_inertia("pawn"), BIAS, NOISE, np.random.default_rng(3)
+        )
         self.model.noise_on = noise
 
     def reading(self, q) -> np.ndarray:

@@ -27,7 +27,7 @@ from wam_drivers.gravity_compensation import (
     split_two_contacts,
 )
 from wam_drivers.poses import CALIBRATION_POSES
-from wam_sim.sensors import ForceSensor
+from wam_sim.sensors import ForceSensor, probe_inertia
 
 WAM = shared_model("pawn")
 TRUTH = PayloadCalibration(0.2, [0.0, 0.0, 0.00405], [0.8, -0.5, 1.2, 0.02, -0.015, 0.005])
@@ -40,7 +40,11 @@ joint_angles = st.tuples(
 
 def sim_sensor(payload: str = "pawn", noise: bool = False, seed: int = 0) -> ForceSensor:
     sensor = ForceSensor(
-        shared_model(payload).model, payload, TRUTH.bias, NOISE, np.random.default_rng(seed)
+        shared_model(payload).model,
+        probe_inertia(payload),
+        TRUTH.bias,
+        NOISE,
+        np.random.default_rng(seed),
     )
     sensor.noise_on = noise
     return sensor
