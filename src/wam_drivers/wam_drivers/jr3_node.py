@@ -87,15 +87,22 @@ PARAMETERS = {
         read_only=True,
     ),
     "default_mass": Spec(
-        "Payload mass (kg) without a calibration file (Eq. C.3.2).", low=0.0, high=10.0
+        "Payload mass (kg) used at start when there is no calibration file (Eq. C.3.2).",
+        low=0.0,
+        high=10.0,
+        read_only=True,
     ),
     "default_mass_com": Spec(
-        "m·CoM (kg·m, sensor frame) without a calibration file (Eqs. C.3.3-C.3.5).",
+        "m·CoM (kg·m, sensor frame) used at start without a calibration file (Eqs. C.3.3-C.3.5).",
         low=-1.0,
         high=1.0,
+        read_only=True,
     ),
     "default_bias": Spec(
-        "Sensor bias [f; τ] (N, N·m) without a calibration file.", low=-1000.0, high=1000.0
+        "Sensor bias [f; τ] (N, N·m) used at start without a calibration file.",
+        low=-1000.0,
+        high=1000.0,
+        read_only=True,
     ),
     "stamp_tolerance": Spec(
         "A reading and a joint state pair when their stamps differ by at most this (s).",
@@ -117,7 +124,9 @@ PARAMETERS = {
     "calibration.max_normalized_residual": Spec(
         "Largest accepted RMS fit residual, in units of noise_std.", low=0.5, high=1000.0
     ),
-    "calibration.still_window": Spec("Samples over which stillness is judged.", low=1, high=10_000),
+    "calibration.still_window": Spec(
+        "Samples (at 1 kHz) over which stillness is judged.", low=1, high=10_000
+    ),
     "calibration.max_joint_speed": Spec(
         "Readings count as at rest below this joint speed (rad/s).", low=0.0, high=10.0
     ),
