@@ -28,7 +28,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import seconds
 from wam_drivers.poses import CALIBRATION_POSES
 from wam_interfaces.srv import CalibrateForceSensor
-from wam_sim.sensors import ForceSensor
+from wam_sim.sensors import ForceSensor, probe_inertia
 
 T = 1e-3
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -58,7 +58,9 @@ class Sensor:
     """The simulator's JR3 with the probe at rest at joint angles q (seeded noise)."""
 
     def __init__(self, noise: bool) -> None:
-        self.model = ForceSensor(WAM.model, "pawn", BIAS, NOISE, np.random.default_rng(3))
+        self.model = ForceSensor(
+            WAM.model, probe_inertia("pawn"), BIAS, NOISE, np.random.default_rng(3)
+        )
         self.model.noise_on = noise
 
     def reading(self, q) -> np.ndarray:
@@ -249,3 +251,16 @@ def test_bad_input_is_rejected_and_counted(start_node, client, tmp_path):
         what="3 + 3 rejections on /diagnostics",
     )
     assert len(client.contact) == published + 1
+
+
+def test_a_malformed_calibration_file_stops_the_node_with_one_line(start_node, tmp_path):
+    path = tmp_path / "jr3.yaml"
+    path.write_text("mass: 0.2\nmass_com: [0.0, 0.0]\nbias: [0, 0, 0, 0, 0, 0]\n")
+    node = start_node("wam_drivers", "jr3_node", "--ros-args", "-p", f"calibration_file:={path}")
+    end = time.monotonic() + 20
+    while node.alive() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert not node.alive()
+    last = node.output().strip().splitlines()[-1]
+    assert last.startswith(f"error: calibration file {path}: mass_com"), last
+    assert "Traceback" not in node.output()
