@@ -5,11 +5,12 @@
    rolling-and-wrapping interpolation of ``wam_interp.sphere``, on a plane by a clamped cubic
    spline in plane coordinates;
 3. the correction of Eq. 2.4.10, position only (the 4-DOF WAM can track p but not R), done
-   on one branch of the self-motion: q(t) is the configuration on κₚ(q) = p(t) closest to
-   q_org(t), followed by continuation along t from q₀ with damped least squares, and q̇, q̈
-   are the time derivatives of that q(t) (implicit-function theorem), see
-   :mod:`wam_planner.lifting`. At the ends q = q_org, so the knots q₀, qₙ and the
-   velocities ξ₀, ξₙ are kept.
+   on one branch of the self-motion: q(t) is where the self-motion curve of p(t) crosses
+   the hyperplane through q_org(t) normal to ν(t), the spline through the null vectors of J
+   at the knots; it is followed by continuation along t from q₀ with damped least squares,
+   and q̇, q̈ are the time derivatives of that q(t) (implicit-function theorem), see
+   :mod:`wam_planner.lifting`. At every knot q = q_k (checked: a mismatch is a change of
+   branch), so the ends q₀, qₙ are kept; at the ends q̇ = ξ₀, ξₙ.
 
 :class:`Interpolant` does the sequential part (the continuation on a grid of two points per
 knot interval) once; :meth:`Interpolant.sample` then corrects any sample grid at once, so
@@ -26,10 +27,19 @@ from scipy.interpolate import CubicSpline
 
 from wam_interp.sphere import SphereInterpolator
 from wam_planner.kinematics import WamKinematics
-from wam_planner.lifting import LiftError, LiftSettings, Path, continuation, correct
+from wam_planner.lifting import (
+    LiftError,
+    LiftSettings,
+    Path,
+    continuation,
+    correct,
+    direction_path,
+    null_directions,
+)
 from wam_planner.surfaces import Plane, Sphere
 
 COARSE_PER_INTERVAL = 2  # continuation points per knot interval
+BRANCH_TOLERANCE = 1e-6  # rad, largest distance of the corrected path from a knot
 
 
 class InterpolationError(RuntimeError):
@@ -100,18 +110,20 @@ class Interpolant:
         self.target = surface_path(
             surface, kinematics.position(knots), times, jac[0] @ xi0, jac[1] @ xin
         )
+        self.direction = direction_path(times, null_directions(kinematics, knots))
         fine = np.linspace(times[0], times[-1], COARSE_PER_INTERVAL * (len(times) - 1) + 1)
         try:
             self.coarse = continuation(
-                kinematics, self.target, self.reference, fine, knots[0], settings
+                kinematics, self.target, self.reference, self.direction, fine, knots[0], settings
             )
         except LiftError as err:
             raise InterpolationError(f"Eq. 2.4.10 correction: {err}") from None
-        end = float(np.max(np.abs(self.coarse.positions[-1] - knots[-1])))
-        if end > 1e-6:
+        miss = np.max(np.abs(self.coarse.positions[::COARSE_PER_INTERVAL] - knots), axis=1)
+        k = int(np.argmax(miss))
+        if miss[k] > BRANCH_TOLERANCE:
             raise InterpolationError(
-                f"Eq. 2.4.10 correction ends {end:.3g} rad from the goal (another branch of "
-                "the self-motion)"
+                f"Eq. 2.4.10 correction passes {miss[k]:.3g} rad from knot {k} "
+                f"(t={times[k]:.4g} s): another branch of the self-motion"
             )
 
     def sample(self, t: NDArray) -> Samples:
@@ -120,7 +132,13 @@ class Interpolant:
             return Samples(t, *self.reference(t), 0.0)
         try:
             path = correct(
-                self.kinematics, self.target, self.reference, self.coarse, t, self.settings
+                self.kinematics,
+                self.target,
+                self.reference,
+                self.direction,
+                self.coarse,
+                t,
+                self.settings,
             )
         except LiftError as err:
             raise InterpolationError(f"Eq. 2.4.10 correction: {err}") from None

@@ -1,29 +1,34 @@
 """A tip path p(t) lifted to joint space on one branch of the WAM's self-motion.
 
-The 4-DOF WAM reaching a 3-D point has a one-dimensional self-motion, so κₚ(q) = p(t) alone
-does not fix q(t). The redundancy is resolved explicitly: q(t) is the configuration on
-κₚ(q) = p(t) closest to a reference joint path q_ref(t) (in A2.3 the spline q_org through the
-knots, step 1), i.e. the solution of
+The 4-DOF WAM reaching a 3-D point has a one-dimensional self-motion (the null space of
+J = ∂κₚ/∂q, the linear rows of the Jacobian of Eq. 2.4.11), so κₚ(q) = p(t) alone does not
+fix q(t). The redundancy is resolved explicitly, relative to a reference joint path q_ref(t)
+(in A2.3 the spline q_org through the knots, step 1) and a smooth reference self-motion
+direction ν(t) (in A2.3 the spline through the unit null vectors of J at the knots): q(t)
+solves the square system
 
-    F(q, λ; t) = [q − q_ref(t) − J(q)ᵀλ;  κₚ(q) − p(t)] = 0              (KKT of min ½‖q − q_ref‖²)
+    F(q; t) = [κₚ(q) − p(t);  ν(t)ᵀ(q − q_ref(t))] = 0,
 
-with J = ∂κₚ/∂q the linear rows of the Jacobian of Eq. 2.4.11. This replaces the per-sample
-pseudo-inverse iteration of Eq. 2.4.10 (which it contains: with λ eliminated at A = I one
-Newton step is q ← q + J†(p − κₚ(q)) relative to q_ref) by
+i.e. q(t) is where the self-motion curve of p(t) crosses the hyperplane through q_ref(t)
+normal to ν(t). At a knot q_ref = q_k lies on the curve, so q(t_k) = q_k exactly; since
+ν(t) is close to the self-motion direction, the crossing is transversal and ∂F/∂q =
+[J; νᵀ] well conditioned wherever J has full rank. (The closest point to q_ref, the
+minimum-norm choice of Eq. 2.4.10, bifurcates where q_ref cuts across the curve between
+knots; the hyperplane crossing does not.) It is computed by
 
 * **continuation along t**: each point is corrected from the prediction of the previous one
   (q + Δt q̇), with the step Δt halved when the corrector fails or moves farther than
   ``max_correction`` from the prediction, so consecutive points stay on one branch;
-* **damped least squares** (Nakamura & Hanafusa 1986): the KKT matrix
-  [[I − Σᵢλᵢ∇²κᵢ, −Jᵀ], [J, εI]] with ε = max(0, σ₀² − σ_min(J)²), so the corrector is
-  pure Newton away from singular configurations and bounded near them;
+* **damped least squares** (Nakamura & Hanafusa 1986): the Newton step solves
+  (GᵀG + εI) dq = −GᵀF, G = [J; νᵀ], ε = max(0, σ₀² − σ_min(G)²): pure Newton away from
+  singular configurations, bounded near them;
 * **derivatives of the returned path** by the implicit-function theorem on F:
 
-      M [q̇; λ̇] = [q̇_ref; ṗ],
-      M [q̈; λ̈] = [q̈_ref + 2 Σᵢ λ̇ᵢ ∇²κᵢ q̇ + Σᵢ λᵢ ∇³κᵢ[q̇, q̇];  p̈ − ∇²κ[q̇, q̇]],
+      G q̇ = [ṗ;  νᵀq̇_ref − ν̇ᵀ(q − q_ref)],
+      G q̈ = [p̈ − ∇²κₚ[q̇, q̇];  νᵀq̈_ref − 2ν̇ᵀ(q̇ − q̇_ref) − ν̈ᵀ(q − q_ref)],
 
-  M = [[I − Σᵢλᵢ∇²κᵢ, −Jᵀ], [J, 0]], so q̇ and q̈ are the time derivatives of q(t) itself
-  (and J q̇ = ṗ, J q̈ + ∇²κ[q̇, q̇] = p̈ hold exactly).
+  so q̇ and q̈ are the time derivatives of q(t) itself (J q̇ = ṗ and J q̈ + ∇²κₚ[q̇, q̇] = p̈
+  hold exactly).
 
 A whole sample grid is lifted in two passes: the sequential continuation on a coarse grid
 (:func:`continuation`), then all samples at once (vectorised) from the cubic Hermite
@@ -38,7 +43,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.interpolate import CubicHermiteSpline
+from scipy.interpolate import CubicHermiteSpline, CubicSpline
 
 from wam_planner.kinematics import WamKinematics
 
@@ -52,47 +57,55 @@ class LiftError(RuntimeError):
 
 @dataclass(frozen=True)
 class LiftSettings:
-    tolerance: float = 1e-10  # m, ‖κₚ(q) − p‖ at every point
-    stationarity_tolerance: float = 1e-10  # rad, ‖q − q_ref − Jᵀλ‖
+    tolerance: float = 1e-10  # m, ‖κₚ(q) − p‖, and rad, |νᵀ(q − q_ref)|, at every point
     max_iterations: int = 12  # corrector iterations per point
-    singular_value: float = 0.02  # σ₀ (m/rad) below which the corrector is damped
+    singular_value: float = 0.02  # σ₀ below which the corrector is damped
     max_step: float = 0.02  # s, largest continuation step
     min_step: float = 1e-7  # s
     max_correction: float = 0.02  # rad, largest corrector move from the prediction
     fine_correction: float = 1e-3  # rad, same for the samples from the coarse prediction
+    max_steps: int = 20  # continuation steps allowed per requested time (refused ones count)
 
 
 class LiftedPath(NamedTuple):
-    """q (N, nq), q̇, q̈ and the multipliers λ (N, 3) at the times t."""
+    """q (N, nq), q̇, q̈ at the times t."""
 
     times: NDArray
     positions: NDArray
     velocities: NDArray
     accelerations: NDArray
-    multipliers: NDArray
 
 
-def _residual(kinematics, q, lam, p, q_ref):
+def null_directions(kinematics: WamKinematics, q: NDArray) -> NDArray:
+    """Unit null vectors of J at configurations q (N, nq), signs aligned along the sequence."""
+    _, jac, _, _ = kinematics.first_order(q)
+    null = np.linalg.svd(jac)[2][:, -1, :]
+    signs = np.sign(np.einsum("kq,kq->k", null[1:], null[:-1]))
+    null[1:] *= np.cumprod(np.where(signs == 0.0, 1.0, signs))[:, None]
+    return null
+
+
+def direction_path(times: NDArray, directions: NDArray) -> Path:
+    """ν(t): the natural cubic spline through ``directions`` at ``times``."""
+    spline = CubicSpline(times, directions, bc_type="natural")
+    return lambda t: (spline(t), spline(t, 1), spline(t, 2))
+
+
+def _gap(kinematics, q, p, q_ref, nu):
     kin = kinematics.evaluate(q)
-    stationarity = q - q_ref - np.einsum("kiq,ki->kq", kin.jacobian, lam)
-    return kin, stationarity, kin.position - p
+    residual = np.hstack([kin.position - p, np.einsum("kq,kq->k", nu, q - q_ref)[:, None]])
+    return kin, residual
 
 
-def _matrix(kin, lam: NDArray, damping: NDArray | float) -> NDArray:
-    count, nq = lam.shape[0], kin.jacobian.shape[2]
-    m = np.zeros((count, nq + 3, nq + 3))
-    m[:, :nq, :nq] = np.eye(nq) - np.einsum("ki,kiqr->kqr", lam, kin.hessian)
-    m[:, :nq, nq:] = -np.swapaxes(kin.jacobian, 1, 2)
-    m[:, nq:, :nq] = kin.jacobian
-    m[:, nq:, nq:] = np.asarray(damping).reshape(-1, 1, 1) * np.eye(3)
-    return m
+def _matrix(kin, nu: NDArray) -> NDArray:
+    return np.concatenate([kin.jacobian, nu[:, None, :]], axis=1)
 
 
 def _solve(m: NDArray, rhs: NDArray) -> NDArray:
     try:
         x = np.linalg.solve(m, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        raise LiftError("singular KKT matrix (a singular configuration on the path)") from None
+        raise LiftError("singular Jacobian (a singular configuration on the path)") from None
     if not np.all(np.isfinite(x)):
         raise LiftError("non-finite correction (a singular configuration on the path)")
     return x
@@ -101,56 +114,55 @@ def _solve(m: NDArray, rhs: NDArray) -> NDArray:
 def newton_correct(
     kinematics: WamKinematics,
     q: NDArray,
-    lam: NDArray,
     p: NDArray,
     q_ref: NDArray,
+    nu: NDArray,
     settings: LiftSettings,
-) -> tuple[NDArray, NDArray, bool]:
-    """Damped Newton on F(q, λ) = 0 for a batch; returns (q, λ, all converged)."""
-    nq = q.shape[1]
+) -> tuple[NDArray, bool]:
+    """Damped Newton on F(q) = 0 for a batch; returns (q, all converged)."""
     for _ in range(settings.max_iterations + 1):
-        kin, stationarity, gap = _residual(kinematics, q, lam, p, q_ref)
-        converged = (np.linalg.norm(gap, axis=1) <= settings.tolerance) & (
-            np.linalg.norm(stationarity, axis=1) <= settings.stationarity_tolerance
-        )
-        if np.all(converged):
-            return q, lam, True
-        sigma = np.linalg.svd(kin.jacobian, compute_uv=False)[:, -1]
+        kin, residual = _gap(kinematics, q, p, q_ref, nu)
+        if np.max(np.abs(residual)) <= settings.tolerance:
+            return q, True
+        g = _matrix(kin, nu)
+        sigma = np.linalg.svd(g, compute_uv=False)[:, -1]
         damping = np.maximum(0.0, settings.singular_value**2 - sigma**2)
-        step = _solve(_matrix(kin, lam, damping), -np.hstack([stationarity, gap]))
-        q, lam = q + step[:, :nq], lam + step[:, nq:]
-    return q, lam, False
+        gt = np.swapaxes(g, 1, 2)
+        normal = gt @ g + damping[:, None, None] * np.eye(q.shape[1])
+        q = q - _solve(normal, np.einsum("kqi,ki->kq", gt, residual))
+    return q, False
 
 
 def derivatives(
     kinematics: WamKinematics,
     q: NDArray,
-    lam: NDArray,
     target: tuple[NDArray, NDArray, NDArray],
     reference: tuple[NDArray, NDArray, NDArray],
-) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """(q̇, q̈, λ̇, λ̈) of the lifted path by the implicit-function theorem on F."""
-    nq = q.shape[1]
-    kin = kinematics.evaluate(q, third_order=True)
-    m = _matrix(kin, lam, 0.0)
+    direction: tuple[NDArray, NDArray, NDArray],
+) -> tuple[NDArray, NDArray]:
+    """(q̇, q̈) of the lifted path by the implicit-function theorem on F."""
+    kin = kinematics.evaluate(q)
+    g = _matrix(kin, direction[0])
     _, pd, pdd = target
-    _, qd_ref, qdd_ref = reference
-    first = _solve(m, np.hstack([qd_ref, pd]))
-    qd, lamd = first[:, :nq], first[:, nq:]
+    q_ref, qd_ref, qdd_ref = reference
+    nu, nud, nudd = direction
+    offset = q - q_ref
+
+    def dot(a, b):
+        return np.einsum("kq,kq->k", a, b)[:, None]
+
+    qd = _solve(g, np.hstack([pd, dot(nu, qd_ref) - dot(nud, offset)]))
     curvature = np.einsum("kiqr,kq,kr->ki", kin.hessian, qd, qd)
-    rhs_q = (
-        qdd_ref
-        + 2.0 * np.einsum("ki,kiqr,kr->kq", lamd, kin.hessian, qd)
-        + np.einsum("ki,kiqrs,kr,ks->kq", lam, kin.third, qd, qd)
-    )
-    second = _solve(m, np.hstack([rhs_q, pdd - curvature]))
-    return qd, second[:, :nq], lamd, second[:, nq:]
+    second = dot(nu, qdd_ref) - 2.0 * dot(nud, qd - qd_ref) - dot(nudd, offset)
+    qdd = _solve(g, np.hstack([pdd - curvature, second]))
+    return qd, qdd
 
 
 def continuation(
     kinematics: WamKinematics,
     target: Path,
     reference: Path,
+    direction: Path,
     times: NDArray,
     start: NDArray,
     settings: LiftSettings = LiftSettings(),
@@ -162,36 +174,43 @@ def continuation(
     from the prediction q + Δt q̇ (which would be a jump to another branch).
     """
 
-    def at(t: float, q: NDArray, lam: NDArray):
+    def at(t: float, q: NDArray):
         tt = np.array([t])
-        p, q_ref = target(tt), reference(tt)
-        q, lam, ok = newton_correct(kinematics, q, lam, p[0], q_ref[0], settings)
-        return q, lam, ok, p, q_ref
+        p, q_ref, nu = target(tt), reference(tt), direction(tt)
+        q, ok = newton_correct(kinematics, q, p[0], q_ref[0], nu[0], settings)
+        return q, ok, (p, q_ref, nu)
 
-    q, lam, ok, p, q_ref = at(float(times[0]), start[None], np.zeros((1, 3)))
+    q, ok, data = at(float(times[0]), start[None])
     if not ok:
         raise LiftError(f"the start is not on the path at t={times[0]:.4g} s")
-    qd, qdd, lamd, _ = derivatives(kinematics, q, lam, p, q_ref)
-    rows = [(q[0], qd[0], qdd[0], lam[0])]
+    qd, qdd = derivatives(kinematics, q, *data)
+    rows = [(q[0], qd[0], qdd[0])]
     t, step = float(times[0]), settings.max_step
+    budget = settings.max_steps * len(times)
     for t_next in times[1:]:
         while t < t_next:
+            budget -= 1
+            if budget < 0:
+                raise LiftError(
+                    f"continuation needs more than {settings.max_steps * len(times)} steps "
+                    f"(at t={t:.4g} s: near a singular configuration)"
+                )
             dt = min(step, float(t_next) - t)
-            prediction = q + dt * qd
-            q_new, lam_new, ok, p, q_ref = at(t + dt, prediction, lam + dt * lamd)
+            prediction = q + dt * qd + 0.5 * dt**2 * qdd
+            q_new, ok, data = at(t + dt, prediction)
             if not ok or np.max(np.abs(q_new - prediction)) > settings.max_correction:
                 step = 0.5 * dt
                 if step < settings.min_step:
                     raise LiftError(
                         f"continuation stalled at t={t:.4g} s (step {dt:.2g} s refused: "
-                        "a singular configuration or a branch point of the self-motion)"
+                        "a singular configuration on the path)"
                     )
                 continue
             t = float(t_next) if dt == float(t_next) - t else t + dt
-            q, lam = q_new, lam_new
-            qd, qdd, lamd, _ = derivatives(kinematics, q, lam, p, q_ref)
+            q = q_new
+            qd, qdd = derivatives(kinematics, q, *data)
             step = min(2.0 * dt, settings.max_step)
-        rows.append((q[0], qd[0], qdd[0], lam[0]))
+        rows.append((q[0], qd[0], qdd[0]))
     columns = [np.array(c) for c in zip(*rows, strict=True)]
     return LiftedPath(np.asarray(times, float), *columns)
 
@@ -200,15 +219,15 @@ def correct(
     kinematics: WamKinematics,
     target: Path,
     reference: Path,
+    direction: Path,
     coarse: LiftedPath,
     t: NDArray,
     settings: LiftSettings = LiftSettings(),
 ) -> LiftedPath:
     """The lifted path at all times ``t`` at once, from the Hermite prediction of ``coarse``."""
-    p, q_ref = target(t), reference(t)
+    p, q_ref, nu = target(t), reference(t), direction(t)
     prediction = CubicHermiteSpline(coarse.times, coarse.positions, coarse.velocities)(t)
-    lam = np.vstack([np.interp(t, coarse.times, c) for c in coarse.multipliers.T]).T
-    q, lam, ok = newton_correct(kinematics, prediction, lam, p[0], q_ref[0], settings)
+    q, ok = newton_correct(kinematics, prediction, p[0], q_ref[0], nu[0], settings)
     if not ok:
         raise LiftError("the samples' correction did not converge")
     moved = np.max(np.abs(q - prediction), axis=1)
@@ -218,5 +237,5 @@ def correct(
             f"sample at t={t[worst]:.4g} s moved {moved[worst]:.3g} rad from its prediction "
             "(another branch)"
         )
-    qd, qdd, _, _ = derivatives(kinematics, q, lam, p, q_ref)
-    return LiftedPath(t, q, qd, qdd, lam)
+    qd, qdd = derivatives(kinematics, q, p, q_ref, nu)
+    return LiftedPath(t, q, qd, qdd)

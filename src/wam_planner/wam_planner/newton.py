@@ -50,6 +50,7 @@ from wam_planner.discretization import (
 from wam_planner.problem import VariationalProblem
 
 _GBSV = scipy.linalg.get_lapack_funcs("gbsv", (np.zeros(1),))
+_PBTRF = scipy.linalg.get_lapack_funcs("pbtrf", (np.zeros(1),))
 
 
 class ConvergenceError(RuntimeError):
@@ -92,6 +93,7 @@ class NewtonSettings:
     restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
     restoration_tolerance: float = 1e-14
     boundary_tolerance: float = 1e-9
+    inertia_test: bool = True  # δ until the reduced Hessian is positive definite
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,9 @@ class _Jacobian(NamedTuple):
     """The condensed Newton system in gbsv band storage, and what expands its solution.
 
     ``yy`` are the y blocks of W (blocks[k, d], d ≥ 0, without the barrier term), ``ratio``
-    λ/s, ``slack`` s and ``bound_gradient`` ∇C′ at the knots.
+    λ/s, ``slack`` s and ``bound_gradient`` ∇C′ at the knots; ``reduced`` the blocks
+    Zₖᵀ W_{k,k+d} Z_{k+d} (barrier term included) of the reduced Hessian on the tangent
+    spaces of the equalities (Zₖ an orthonormal basis of the null space of ∇Cᵢ(yₖ)ᵀ).
     """
 
     band: NDArray
@@ -171,6 +175,7 @@ class _Jacobian(NamedTuple):
     ratio: NDArray
     slack: NDArray
     bound_gradient: NDArray
+    reduced: NDArray
 
 
 @dataclass
@@ -261,7 +266,49 @@ class _KKT:
             data += [upper, upper]  # block (k, k+d) and, at swapped positions, its transpose
         band = np.zeros((3 * self.bw + 1, q.x.shape[0] * self.block))
         band.flat[self._band_index] = np.concatenate(data)
-        return _Jacobian(band, yy, ratio, slack, ineq.gradient)
+        reduced = self._reduced(knot[:, :p, :p], yy, eq.gradient)
+        return _Jacobian(band, yy, ratio, slack, ineq.gradient, reduced)
+
+    def _reduced(self, diagonal: NDArray, yy: NDArray, eq_gradient: NDArray) -> NDArray:
+        """Zₖᵀ W_{k,k+d} Z_{k+d} for d = 0, 1, 2, (n−1, 3, r, r) with r = p − m."""
+        count, p, m = diagonal.shape[0], self.p, self.m
+        if m:
+            null = np.swapaxes(np.linalg.svd(eq_gradient)[2][:, m:, :], 1, 2)  # (k, p, r)
+        else:
+            null = np.broadcast_to(np.eye(p), (count, p, p))
+        r = p - m
+        reduced = np.zeros((count, BLOCK_BAND, r, r))
+        reduced[:, 0] = np.swapaxes(null, 1, 2) @ diagonal @ null
+        for d in range(1, BLOCK_BAND):
+            if count > d:
+                reduced[:-d, d] = np.swapaxes(null[:-d], 1, 2) @ yy[:-d, d] @ null[d:]
+        return reduced
+
+    def positive_definite(self, jac: _Jacobian, shift: float) -> bool:
+        """Is the reduced Hessian plus δ I positive definite (banded Cholesky, LAPACK pbtrf)?
+
+        With full-rank constraint gradients this is the inertia test of Wächter & Biegler
+        (2006, §3.1): the condensed matrix then has p − m positive eigenvalues per knot on
+        the tangent spaces, so the Newton step is a descent direction of the merit.
+        """
+        count, _, r, _ = jac.reduced.shape
+        size, kd = count * r, BLOCK_BAND * r - 1
+        dense_rows, dense_cols, values = self._reduced_entries(jac.reduced, shift)
+        band = np.zeros((kd + 1, size))
+        band[kd + dense_rows - dense_cols, dense_cols] = values
+        _, info = _PBTRF(band, lower=0, overwrite_ab=1)
+        return info == 0
+
+    def _reduced_entries(self, reduced: NDArray, shift: float):
+        """(row, column, value) of the upper triangle of the reduced matrix + δ I."""
+        count, band, r, _ = reduced.shape
+        k, d, a, b = np.meshgrid(
+            np.arange(count), np.arange(band), np.arange(r), np.arange(r), indexing="ij"
+        )
+        rows, cols = k * r + a, (k + d) * r + b
+        values = reduced + shift * (np.eye(r) * (np.arange(band) == 0)[:, None, None])
+        keep = (rows <= cols) & (k + d < count)
+        return rows[keep], cols[keep], values[keep]
 
     def _band_positions(self) -> tuple[NDArray, int]:
         """Flat positions in band storage of the entries :meth:`jacobian` writes, and bw.
@@ -399,6 +446,7 @@ def _regularised_step(
     penalty: float,
     rejected: float | None,
     settings: NewtonSettings,
+    last_shift: list[float],
 ) -> _Step:
     """The Newton direction with δ I added to the y block, δ raised until the step fits.
 
@@ -407,14 +455,25 @@ def _regularised_step(
     (W the y block of the barrier Hessian, σ its largest diagonal entry), and is a descent
     direction of the ℓ₁ merit with ρ above the new multipliers. δ = 0 is tried first (unless
     a shift ``rejected`` by the line search is to be exceeded), so close to a minimiser the
-    step is the pure Newton step. δ I keeps the band.
+    step is the pure Newton step. δ I keeps the band. With ``inertia_test``, δ is first
+    raised until the reduced Hessian is positive definite (:meth:`_KKT.positive_definite`),
+    from max(δ_min, δ_last/3) as in IPOPT, so the threshold scales with the Hessian, not
+    with the grid.
     """
     jac = kkt.jacobian(v, ev)
     scale = max(1.0, float(np.max(np.abs(np.diagonal(jac.yy[:, 0], axis1=1, axis2=2)))))
     gradient = kkt.objective_gradient(ev)
     violation = kkt.violation(ev)
     shift = 0.0 if rejected is None else _next_shift(rejected, scale, settings)
+    first_shift = True
     while shift <= settings.max_shift * scale:
+        if settings.inertia_test and not kkt.positive_definite(jac, shift):
+            if shift == 0.0 and first_shift and last_shift[0] > 0.0:
+                shift = max(settings.min_shift * scale, last_shift[0] / 3.0)
+            else:
+                shift = _next_shift(shift, scale, settings)
+            first_shift = False
+            continue
         d = kkt.solve(jac, r, shift)
         if np.all(np.isfinite(d)):
             dy = d[kkt.y_index]
@@ -424,6 +483,7 @@ def _regularised_step(
             rho = max(penalty, settings.penalty_margin * float(np.max(np.abs(mu_new), initial=0.0)))
             slope = float(gradient @ dy) - rho * violation
             if curvature >= settings.curvature * scale * length and slope < 0.0:
+                last_shift[0] = shift
                 return _Step(d, shift, slope, rho)
         shift = _next_shift(shift, scale, settings)
     norm = float(np.linalg.norm(r))
@@ -507,7 +567,7 @@ def _newton_iterations(kkt, v, settings, log, tolerance, best) -> tuple[NDArray,
     if ev is None:
         raise InfeasibleGuessError("the iterate left the barrier's domain")
     tolerance = effective_tolerance(kkt, v, ev, settings, tolerance)
-    penalty = 0.0
+    penalty, last_shift = 0.0, [0.0]
     for iteration in range(settings.max_iterations + 1):
         norm = float(np.linalg.norm(r))
         best[0] = min(best[0], norm)
@@ -517,11 +577,11 @@ def _newton_iterations(kkt, v, settings, log, tolerance, best) -> tuple[NDArray,
         if iteration == settings.max_iterations:
             break
         started = time.perf_counter()
-        step = _regularised_step(kkt, v, r, ev, penalty, None, settings)
+        step = _regularised_step(kkt, v, r, ev, penalty, None, settings, last_shift)
         accepted = _line_search(kkt, v, r, ev, step, settings)
         while accepted is None:
             try:
-                step = _regularised_step(kkt, v, r, ev, penalty, step.shift, settings)
+                step = _regularised_step(kkt, v, r, ev, penalty, step.shift, settings, last_shift)
             except ConvergenceError as err:
                 raise ConvergenceError(str(err), best[0]) from None
             accepted = _line_search(kkt, v, r, ev, step, settings)

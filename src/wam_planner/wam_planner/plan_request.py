@@ -13,7 +13,10 @@ Plain Python (no rclpy): ``planner_node`` passes the fields of
 * weights finite and ≥ 0, and β or γ positive (the joint-space terms make P2.6 well posed);
 * start and goal within the joint limits, and on the surface within ``surface_tolerance``
   unless ``project_endpoints`` asks for the nearest on-surface configurations;
-* on a surface, the end-effector velocities J(q₀)ξ₀ and J(qₙ)ξₙ tangent to it.
+* on a surface, the end-effector velocities J(q₀)ξ₀ and J(qₙ)ξₙ tangent to it;
+* an initial trajectory (warm start) is empty, or ≥ 2 points of nq finite positions at
+  strictly increasing times from 0 to the duration; its first and last points are replaced
+  by the start and goal used.
 """
 
 from __future__ import annotations
@@ -66,6 +69,8 @@ class RequestFields:
     project_endpoints: bool
     time_partitions: int
     sample_period: float
+    initial_times: Sequence[float] = ()
+    initial_positions: Sequence[Sequence[float]] = ()
 
 
 def _joint_vector(name: str, values: Sequence[float], size: int, empty_is_zero=False) -> NDArray:
@@ -143,6 +148,33 @@ def _tangent(name: str, q: NDArray, velocity: NDArray, planner: Planner, target,
         )
 
 
+def _initial_trajectory(fields: RequestFields, nq: int, duration: float, start, goal):
+    """(times, knots) of the warm start, or (None, None)."""
+    count = len(fields.initial_times)
+    if count == 0 and len(fields.initial_positions) == 0:
+        return None, None
+    if count < 2 or len(fields.initial_positions) != count:
+        raise InputError(
+            f"initial_trajectory: {count} times and {len(fields.initial_positions)} positions; "
+            "need at least 2 points with positions"
+        )
+    times = finite_vector("initial_trajectory times", fields.initial_times, count)
+    knots = np.array(
+        [finite_vector(f"initial_trajectory.points[{k}].positions", q, nq)
+         for k, q in enumerate(fields.initial_positions)]
+    )  # fmt: skip
+    tolerance = 1e-6 * duration
+    if np.any(np.diff(times) <= 0.0) or abs(times[0]) > tolerance:
+        raise InputError("initial_trajectory: times must increase strictly from 0")
+    if abs(times[-1] - duration) > tolerance:
+        raise InputError(
+            f"initial_trajectory: last time {times[-1]:.6g} s, expected the duration {duration} s"
+        )
+    times[0], times[-1] = 0.0, duration
+    knots[0], knots[-1] = start, goal
+    return times, knots
+
+
 def plan_request(fields: RequestFields, planner: Planner, limits: RequestLimits) -> PlanRequest:
     """Validate ``fields`` for ``planner``'s model; raise :class:`InputError` on any problem."""
     model = planner.model
@@ -177,6 +209,7 @@ def plan_request(fields: RequestFields, planner: Planner, limits: RequestLimits)
         )  # fmt: skip
         _tangent("start_velocities", start, v0, planner, target, limits.tangent_tolerance)
         _tangent("goal_velocities", goal, vn, planner, target, limits.tangent_tolerance)
+    initial_times, initial_knots = _initial_trajectory(fields, nq, duration, start, goal)
     return PlanRequest(
         start,
         goal,
@@ -188,4 +221,6 @@ def plan_request(fields: RequestFields, planner: Planner, limits: RequestLimits)
         bool(fields.enforce_joint_limits),
         int(partitions),
         period,
+        initial_times,
+        initial_knots,
     )

@@ -7,19 +7,22 @@ stretches time linearly (:mod:`wam_planner.time_scaling`). Before it returns, th
 pass the usability checks of :mod:`wam_planner.usability`; every failure raises
 :class:`PlanningError` naming the stage.
 
-Initial curves (the thesis leaves the guess open), tried in turn until Newton converges:
+Attempts (the thesis leaves the initial guess open), in turn until Newton converges:
 
-1. the request's own initial trajectory (a warm start), if any;
-2. joint-space straight-line knots, each moved to the nearest on-surface configuration;
-3. the surface path from the start tip to the goal tip (geodesic on a sphere, straight on a
-   plane) lifted to joint space on the start's branch, closest to the straight joint line
-   (:func:`wam_planner.lifting.continuation`).
+1. the request's own initial trajectory (a warm start), if any, Newton at the final n;
+2. A2.2 from joint-space straight-line knots, each moved to the nearest on-surface
+   configuration (the thesis' examples);
+3. Newton at the final n (``direct_iterations``) from the straight joint line (the first
+   restoration moves its knots onto the surface);
+4. the same from the surface path from the start tip to the goal tip (geodesic on a sphere,
+   straight on a plane) lifted to joint space on the start's branch, closest to the straight
+   joint line (:func:`wam_planner.lifting.continuation`).
 
-When no direct solve converges, the planner continues on the problem data from each curve:
-it solves with the alignment weight of Eq. 2.5.9 scaled down and the joint-space weights
-β, γ scaled up (``continuation``: (0.1, 100), (0.3, 10), i.e. a better conditioned, nearly
-convex problem first) and starts each next solve from the previous knots, ending with the
-requested weights.
+When none converges, the planner continues on the problem data from the first curve solved
+at the final n: it solves with the alignment weight of Eq. 2.5.9 scaled down and the
+joint-space weights β, γ scaled up (``continuation``: (0.1, 100), (0.3, 10), i.e. a better
+conditioned, nearly convex problem first) and starts each next solve from the previous
+knots, ending with the requested weights.
 
 Joint limits for all t (Eq. 2.5.5): P2.6 bounds the knots only. Where a sample of the A2.3
 trajectory leaves a limit, the bound of that joint is tightened by the excess (plus
@@ -41,7 +44,13 @@ from wam_planner.constraints import box_bounds
 from wam_planner.interpolation import Interpolant, InterpolationError, Samples
 from wam_planner.kinematics import WamKinematics
 from wam_planner.lagrangians import SquaredNorm
-from wam_planner.lifting import LiftError, continuation
+from wam_planner.lifting import (
+    LiftError,
+    LiftSettings,
+    continuation,
+    direction_path,
+    null_directions,
+)
 from wam_planner.newton import (
     ConvergenceError,
     InfeasibleGuessError,
@@ -104,15 +113,16 @@ class PlanRequest:
 class PlannerSettings:
     newton: NewtonSettings = field(default_factory=NewtonSettings)
     interpolation_tolerance: float = 1e-9  # m, Eq. 2.4.10 stopping distance
-    interpolation_iterations: int = 20
     limit_margin: float = 1e-6  # rad, the initial guess stays this far inside the limits
     # (alignment factor, β and γ factor) of the fallback's stages before the requested weights
     continuation: tuple[tuple[float, float], ...] = ((0.1, 100.0), (0.3, 10.0))
     velocity_limit_fraction: float = 1.0  # of the model's joint velocity limits
     time_scaling_rounds: int = 5
     time_scaling_margin: float = 1e-3  # stretch this much beyond the factor the samples need
+    direct_iterations: int = 300  # budget of the Newton solves at the final n (no A2.2)
     limit_refinement_rounds: int = 3
     max_partitions: int = 1024  # A2.2 doubles n up to this when A2.3 fails on too few knots
+    interpolation_refinements: int = 2  # at most this many doublings of n for A2.3
     limit_refinement_margin: float = 1e-3  # rad, beyond a sample's excess
     lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
     usability: Tolerances = field(default_factory=Tolerances)
@@ -209,7 +219,8 @@ class Planner:
         """The surface path from the start tip to the goal tip lifted on the start's branch.
 
         Geodesic on a sphere, straight on a plane, at the straight line's pace; the lift is
-        the configuration closest to the straight joint line (:mod:`wam_planner.lifting`).
+        the crossing of the hyperplanes through the straight joint line normal to the
+        interpolated null directions of the ends (:mod:`wam_planner.lifting`).
         It may end on another branch than the goal's (the last interval then jumps, which
         Newton's iterations remove). Raises :class:`~wam_planner.lifting.LiftError` if the
         continuation stalls.
@@ -249,46 +260,75 @@ class Planner:
             )
 
         times = np.linspace(problem.t0, problem.tn, self.settings.lift_points + 1)
-        path = continuation(self.kinematics, target, reference, times, problem.y0)
+        ends = np.array([problem.t0, problem.tn])
+        direction = direction_path(
+            ends, null_directions(self.kinematics, np.vstack([problem.y0, problem.yn]))
+        )
+        path = continuation(self.kinematics, target, reference, direction, times, problem.y0)
         inside = self.settings.limit_margin
         knots = np.clip(path.positions, self.model.lower + inside, self.model.upper - inside)
         return interp1d(times, knots, axis=0)
 
-    def _guesses(self, request: PlanRequest, problem: VariationalProblem):
-        """The initial curves of the module docstring, as (name, callable or None)."""
+    def _inside(self, guess, margins: NDArray | None):
+        """``guess`` clipped strictly inside the (tightened) joint limits."""
+        inside = self.settings.limit_margin + (0.0 if margins is None else margins)
+        lower, upper = self.model.lower + inside, self.model.upper - inside
+        return lambda t: np.clip(guess(t), lower, upper)
+
+    def _attempts(self, request: PlanRequest, problem: VariationalProblem, margins):
+        """(name, Newton settings, initial curve) in the order of the module docstring."""
+        direct = replace(
+            self.settings.newton,
+            initial_partitions=request.partitions,
+            max_iterations=self.settings.direct_iterations,
+        )
         if request.initial_knots is not None:
-            yield "warm start", interp1d(request.initial_times, request.initial_knots, axis=0)
-        yield "straight line", self.initial_guess(problem, request.surface)
+            warm = interp1d(request.initial_times, request.initial_knots, axis=0)
+            yield "warm start", direct, self._inside(warm, margins)
+        yield (
+            "A2.2 from the straight line",
+            self.settings.newton,
+            self.initial_guess(problem, request.surface),
+        )
+        line = self._inside(linear_guess(problem), margins)
         if request.surface is not None:
+            yield "Newton at the final n from the straight line", direct, line
             try:
-                yield "lifted surface path", self.lifted_guess(problem, request.surface)
+                lifted = self.lifted_guess(problem, request.surface)
             except LiftError:
                 return
+            yield (
+                "Newton at the final n from the lifted surface path",
+                direct,
+                self._inside(lifted, margins),
+            )
 
     def solve(self, request: PlanRequest, margins: NDArray | None = None) -> Solution:
-        """Newton's method on P2.6 from each initial curve, then by continuation from each.
+        """Newton's method on P2.6 from each initial curve, then by continuation.
 
         Raises :class:`ConvergenceError` (with the best residual) when all fail.
         """
         problem = self.problem(request, margins)
-        guesses, errors, best = [], [], np.inf
-        for name, guess in self._guesses(request, problem):
+        errors, best, curves = [], np.inf, []
+        for name, settings, guess in self._attempts(request, problem, margins):
             try:
-                return solve(problem, request.partitions, self.settings.newton, guess)
+                return solve(problem, request.partitions, settings, guess)
             except (ConvergenceError, InfeasibleGuessError, ProjectionError) as err:
                 best = min(best, getattr(err, "residual", np.inf))
                 errors.append(f"{name}: {err}")
-                if not isinstance(err, ProjectionError):
-                    guesses.append(guess)
-        for guess in guesses:
+                if settings is not self.settings.newton:
+                    curves.append((settings, guess))
+        for settings, guess in curves[:1]:
             try:
-                return self._continuation(request, guess, margins)
+                return self._continuation(request, settings, guess, margins)
             except (ConvergenceError, InfeasibleGuessError) as err:
                 best = min(best, getattr(err, "residual", np.inf))
                 errors.append(f"continuation in the weights: {err}")
         raise ConvergenceError("; ".join(errors) or "no initial curve", best)
 
-    def _continuation(self, request: PlanRequest, guess, margins: NDArray | None) -> Solution:
+    def _continuation(
+        self, request: PlanRequest, settings: NewtonSettings, guess, margins: NDArray | None
+    ) -> Solution:
         """Solve with the scaled weights of each stage, warm-starting the next from its knots."""
         w = request.weights
         for alignment, joint in (*self.settings.continuation, (1.0, 1.0)):
@@ -299,7 +339,7 @@ class Planner:
                 joint_acceleration=joint * w.joint_acceleration,
             )
             problem = self.problem(replace(request, weights=weights), margins)
-            solution = solve(problem, request.partitions, self.settings.newton, guess)
+            solution = solve(problem, request.partitions, settings, guess)
             guess = interp1d(solution.times, solution.knots, axis=0)
         return solution
 
@@ -338,7 +378,7 @@ class Planner:
     def _interpolate(self, request: PlanRequest, solution: Solution, margins: NDArray):
         """A2.3 samples; where they fail, A2.2 continues: n doubled, warm-started (§2.4:
         A2.3 assumes enough knots). Returns the request, solution, interpolant, samples."""
-        while True:
+        for refinement in range(self.settings.interpolation_refinements + 1):
             try:
                 interpolant = Interpolant(
                     self.kinematics,
@@ -347,11 +387,13 @@ class Planner:
                     solution.knots,
                     request.start_velocity,
                     request.goal_velocity,
+                    LiftSettings(tolerance=self.settings.interpolation_tolerance),
                 )
                 samples = interpolant.sample(self._times(request, request.duration))
                 return request, solution, interpolant, samples
             except InterpolationError as err:
-                if 2 * request.partitions > self.settings.max_partitions:
+                last = refinement == self.settings.interpolation_refinements
+                if last or 2 * request.partitions > self.settings.max_partitions:
                     raise PlanningError(
                         "interpolation", f"{err} (n={request.partitions})", solution.residual
                     ) from None

@@ -2,8 +2,12 @@
 
 The node translates messages and parameters only: validation is in
 :mod:`wam_planner.plan_request`, the mathematics in :mod:`wam_planner.planner`. A malformed
-or infeasible request is answered with ``success=false`` and a message naming the problem;
-it is logged, counted and the counts are published on /diagnostics.
+or infeasible request is answered with ``success=false``, ``failed_stage`` ("request" for a
+bad field, else the planner's stage: projection, newton, interpolation, time scaling,
+check), ``best_residual`` and a message naming the problem; it is logged, counted and the
+counts are published on /diagnostics. ``success=true`` only for a trajectory that passed the
+planner's usability checks (:mod:`wam_planner.usability`); ``duration`` and ``time_scale``
+state the returned trajectory's actual length and the stretch factor.
 
 Planning takes up to seconds. The service callback runs in its own mutually exclusive
 callback group on a multi-threaded executor, so the node serves one plan at a time (requests
@@ -21,20 +25,13 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_description.model import shared_model
 from wam_description.names import BASE_FRAME, JOINT_NAMES, PLAN_TRAJECTORY_SERVICE
-from wam_description.node_support import publish_rejections_periodically, run_node
+from wam_description.node_support import publish_rejections_periodically, run_node, seconds
 from wam_description.parameters import declare_defaults
 from wam_description.rejections import InputError, RejectionCounter
 from wam_interfaces.srv import PlanConstrainedTrajectory
-from wam_planner.interpolation import InterpolationError
-from wam_planner.newton import (
-    ConvergenceError,
-    InfeasibleGuessError,
-    NewtonSettings,
-    format_log,
-)
+from wam_planner.newton import NewtonSettings, format_log
 from wam_planner.plan_request import RequestFields, RequestLimits, plan_request
-from wam_planner.planner import Plan, Planner, PlannerSettings, VelocityLimitError
-from wam_planner.problem import ConstraintViolationError
+from wam_planner.planner import Plan, Planner, PlannerSettings, PlanningError
 
 NODE_NAME = "planner_node"
 PARAMETER_RANGES = {
@@ -51,13 +48,21 @@ PARAMETER_RANGES = {
     "velocity_limit_fraction": (0.01, 1.0),
     "diagnostics_period": (0.01, None),
 }
-PLANNING_ERRORS = (
-    ConstraintViolationError,
-    InfeasibleGuessError,
-    ConvergenceError,
-    InterpolationError,
-    VelocityLimitError,
-)
+
+
+def request_fields(request: PlanConstrainedTrajectory.Request) -> RequestFields:
+    """The request's fields as plain values (the warm start as times and positions)."""
+    plain = {
+        name: getattr(request, name)
+        for name in RequestFields.__dataclass_fields__
+        if not name.startswith("initial_")
+    }
+    points = request.initial_trajectory.points
+    return RequestFields(
+        **plain,
+        initial_times=[seconds(p.time_from_start) for p in points],
+        initial_positions=[list(p.positions) for p in points],
+    )
 
 
 def _duration(seconds: float) -> Duration:
@@ -100,6 +105,7 @@ class PlannerNode(Node):
             ),
             interpolation_tolerance=p["interpolation_tolerance"],
             velocity_limit_fraction=p["velocity_limit_fraction"],
+            max_partitions=p["max_time_partitions"],
         )
         try:
             model = shared_model(p["payload"])
@@ -121,19 +127,22 @@ class PlannerNode(Node):
         request: PlanConstrainedTrajectory.Request,
         response: PlanConstrainedTrajectory.Response,
     ) -> PlanConstrainedTrajectory.Response:
+        response.best_residual = float("inf")
         try:
-            fields = RequestFields(
-                *(getattr(request, name) for name in RequestFields.__dataclass_fields__)
-            )
-            plan_input = plan_request(fields, self.planner, self.limits)
-            plan = self.planner.plan(plan_input)
+            plan_input = plan_request(request_fields(request), self.planner, self.limits)
         except InputError as err:
+            response.failed_stage = "request"
             return self.reject(response, str(err), str(err).split(":", 1)[0].split("[", 1)[0])
-        except PLANNING_ERRORS as err:
-            return self.reject(response, f"planning failed: {err}", type(err).__name__)
+        try:
+            plan = self.planner.plan(plan_input)
+        except PlanningError as err:
+            response.failed_stage, response.best_residual = err.stage, err.residual
+            message = f"planning failed at {err}; best residual ‖∇J̃′‖ = {err.residual:.3e}"
+            return self.reject(response, message, f"planning failed ({err.stage})")
         except Exception as err:  # a bug must not take the service down: report it
             self.get_logger().error(f"planning failed: {err!r}")
             response.success, response.message = False, f"internal error: {err}"
+            response.failed_stage = "internal"
             return response
         log = "Newton iteration log:\n" + format_log(plan.solution.log)
         self.get_logger().info(log)
@@ -141,7 +150,7 @@ class PlannerNode(Node):
         response.success = True
         response.message = (
             f"ok: n={plan.solution.partitions}, ‖∇J̃′‖={plan.solution.residual:.2e}, "
-            f"time scale {plan.time_scale:.3g}\n{log}"
+            f"duration {plan.duration:.4g} s (time scale {plan.time_scale:.4g})\n{log}"
         )
         return response
 
@@ -171,6 +180,10 @@ class PlannerNode(Node):
         response.max_constraint_violation = float(s.max_violation)
         response.iterations = int(solution.iterations)
         response.solve_time = float(plan.solve_time)
+        response.duration = plan.duration
+        response.time_scale = float(plan.time_scale)
+        response.failed_stage = ""
+        response.best_residual = float(solution.residual)
 
     def reject(
         self, response: PlanConstrainedTrajectory.Response, reason: str, kind: str
