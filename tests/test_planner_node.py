@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from builtin_interfaces.msg import Duration
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
