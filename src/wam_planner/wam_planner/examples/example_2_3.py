@@ -167,6 +167,7 @@ def run(argv: list[str]) -> None:
         f"solve time {reply.solve_time:.3f} s, samples {len(reply.trajectory.points)}, "
         f"max distance from the sphere {reply.max_constraint_violation:.2e} m"
     )
+    print(f"duration {reply.duration:.4g} s (time scale {reply.time_scale:.4g})")
     joint_figures(reply, out)
     path_figure(reply, out)
 
