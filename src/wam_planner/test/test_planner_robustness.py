@@ -1,5 +1,6 @@
 """A success is usable: the usability checks, A2.3 on one branch, seeded random tasks, Ex. 2.2 at
-large n against IPOPT. The full random task set is benchmarks/bench_planner_robustness.py."""
+large n against IPOPT. The full random task set:
+``benchmarks/bench_planner.py --robustness``."""
 
 from __future__ import annotations
 

@@ -146,16 +146,3 @@ class Interpolant:
             np.max(np.abs(self.surface(self.kinematics.position(path.positions)).value))
         )
         return Samples(t, path.positions, path.velocities, path.accelerations, violation)
-
-
-def interpolate(
-    kinematics: WamKinematics,
-    surface: Plane | Sphere | None,
-    times: NDArray,
-    knots: NDArray,
-    xi0: NDArray,
-    xin: NDArray,
-    t: NDArray,
-) -> Samples:
-    """Sample the A2.3 trajectory through ``knots`` at ``t``."""
-    return Interpolant(kinematics, surface, times, knots, xi0, xin).sample(t)

@@ -15,8 +15,8 @@ Attempts (the thesis leaves the initial guess open), in turn until Newton conver
 3. Newton at the final n (``direct_iterations``) from the straight joint line (the first
    restoration moves its knots onto the surface);
 4. the same from the surface path from the start tip to the goal tip (geodesic on a sphere,
-   straight on a plane) lifted to joint space on the start's branch, closest to the straight
-   joint line (:func:`wam_planner.lifting.continuation`).
+   straight on a plane) lifted to joint space on the start's branch, relative to the
+   straight joint line (:func:`wam_planner.lifting.continuation`).
 
 When none converges, the planner continues on the problem data from the first curve solved
 at the final n: it solves with the alignment weight of Eq. 2.5.9 scaled down and the
@@ -67,10 +67,6 @@ from wam_planner.usability import Expected, Tolerances, UnusablePlanError, check
 from wam_planner.wam_costs import EndEffectorSpeed, NormalAlignment, SurfaceConstraint
 
 STAGES = ("projection", "newton", "interpolation", "time scaling", "check")
-
-
-class VelocityLimitError(ValueError):
-    """The velocity limits need time scaling, which non-zero end velocities forbid."""
 
 
 class PlanningError(RuntimeError):
