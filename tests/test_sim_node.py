@@ -325,12 +325,10 @@ def test_tf_and_robot_description_from_the_one_model(start_node, ros_node):
     wam = shared_model("pawn")
     msg = moving[-1]
     assert [t.child_frame_id for t in msg.transforms] == list(names.LINK_FRAMES)
-    cycle = round(
-        seconds(msg.header.stamp if hasattr(msg, "header") else msg.transforms[0].header.stamp)
-        / 1e-3
-    )
+    cycle = round(seconds(msg.transforms[0].header.stamp) / 1e-3)
     assert cycle % 10 == 0  # 100 Hz of sim time at T = 1 ms
     # chain the transforms base → link4 and compare with the model's FK at the true q
+    spin_until(ros_node, lambda: cycle in loop.truth)
     truth = loop.truth[cycle][:4]
     chained = pin.SE3.Identity()
     for t in msg.transforms:
