@@ -469,3 +469,21 @@ def test_live_command_timeout_and_read_only_parameters(start_node, ros_node, par
     assert not result.successful and "initial_positions" in result.reason
     (descriptor,) = parameters.describe("sim_node", "control_period")
     assert descriptor.read_only and descriptor.description.startswith("Control period")
+
+
+def test_impact_impulse_is_published_in_the_ground_truth(start_node, ros_node):
+    node = start_node("wam_sim", "sim_node")
+    tip = shared_model("pawn").frame_position(np.array(Q0))
+    below = SetEnvironment.Request(environment=plane(tip - np.array([0.0, 0.0, 0.002])))
+    assert _call(ros_node, SetEnvironment, names.SIM_SET_ENVIRONMENT_SERVICE, below).success
+    impulses: list[WrenchStamped] = []
+    ros_node.create_subscription(
+        WrenchStamped, names.sim_contact_impulse_topic(0), impulses.append, RELIABLE
+    )
+    loop = Lockstep(ros_node)
+    loop.currents = [0.0, 0.0, 0.0, 0.0]  # the unpowered arm falls 2 mm onto the plane
+    spin_until(ros_node, lambda: len(impulses) >= 1)
+    msg = impulses[0]
+    assert msg.header.frame_id == names.BASE_FRAME and msg.wrench.force.z > 0.0
+    assert msg.wrench.force.x == 0.0 and msg.wrench.force.y == 0.0
+    assert node.alive()

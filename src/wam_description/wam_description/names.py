@@ -54,6 +54,14 @@ SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC: Final = (
 SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_wrench"
 
 
+SIM_GROUND_TRUTH_CONTACT_IMPULSE_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_impulse"
+
+
+def sim_contact_impulse_topic(index: int) -> str:
+    """Ground-truth impact impulse topic of contact ``index`` (published only at impacts)."""
+    return f"{SIM_GROUND_TRUTH_CONTACT_IMPULSE_PREFIX}/contact_{index}"
+
+
 def sim_contact_wrench_topic(index: int) -> str:
     """Ground-truth wrench topic of contact ``index`` (0-based, the ContactModel surface order).
 

@@ -13,6 +13,9 @@ every header; ``/clock`` is published too, but nodes need not use sim time):
   q̈ per joint name) and, every cycle for every contact of the environment,
   ``…/contact_wrench/contact_<i>`` (``WrenchStamped`` in ``wam_base``: the force the surface
   exerts on the probe at contact i, torque about the base origin; zero when not in contact);
+  at each impact within cycle k, ``…/contact_impulse/contact_<i>`` (``WrenchStamped`` in
+  ``wam_base``, stamped at the impact instant: the impulse Λ n (N·s) and its moment about the
+  base origin (N·m·s));
 * ``/tf`` (the joints' link transforms, as robot_state_publisher computes them) every
   ``1 / tf_publish_rate`` of sim time; ``/tf_static`` and ``/robot_description`` (the URDF,
   ``std_msgs/String``) once, transient local (latched).
@@ -64,6 +67,7 @@ from wam_interfaces.msg import EncoderCounts, JointAccelerations, MotorCurrentCo
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
+from wam_sim.dynamics import Impact
 from wam_sim.plant import ModelMismatch
 from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig
 from wam_sim.transforms import LinkTransform, LinkTransforms
@@ -85,6 +89,9 @@ LATCHED = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+IMPULSES = QoSProfile(
+    depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
 TF = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -359,6 +366,10 @@ class SimNode(Node):
             pub(WrenchStamped, names.sim_contact_wrench_topic(i), PUBLISHED)
             for i in range(MAX_CONTACTS)
         ]
+        self.impulse_pubs = [
+            pub(WrenchStamped, names.sim_contact_impulse_topic(i), IMPULSES)
+            for i in range(MAX_CONTACTS)
+        ]
         self.tf_pub = pub(TFMessage, names.TF_TOPIC, TF)
         self.tf_static_pub = pub(TFMessage, names.TF_STATIC_TOPIC, LATCHED)
         self.description_pub = pub(String, names.ROBOT_DESCRIPTION_TOPIC, LATCHED)
@@ -425,9 +436,27 @@ class SimNode(Node):
             w.force.x, w.force.y, w.force.z = forces[i].tolist()
             w.torque.x, w.torque.y, w.torque.z = torques[i].tolist()
             self.contact_pubs[i].publish(msg)
+        for impact in truth.impacts:
+            self.publish_impulses(truth, impact)
         if self.tf_every and truth.cycle % self.tf_every == 0:
             moving = self.transforms.moving_transforms(truth.positions)
             self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
+
+    def publish_impulses(self, truth: CycleTruth, impact: Impact) -> None:
+        """The impulses of one impact, per contact that took one, stamped at its instant."""
+        ns = truth.cycle * self.period_ns + round(impact.time * 1e9)
+        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        centres = np.array(
+            [self.sim.wam.frame_position(impact.positions, f) for f in self.sim.environment.frames]
+        )
+        for i in np.flatnonzero(impact.impulses > 0.0):
+            impulse = impact.impulses[i] * truth.contact_normals[i]
+            msg = WrenchStamped()
+            msg.header.stamp, msg.header.frame_id = stamp, names.BASE_FRAME
+            w = msg.wrench
+            w.force.x, w.force.y, w.force.z = impulse.tolist()
+            w.torque.x, w.torque.y, w.torque.z = np.cross(centres[i], impulse).tolist()
+            self.impulse_pubs[i].publish(msg)
 
     # --- stepping -----------------------------------------------------------------------
     def advance(self, currents: np.ndarray) -> None:
