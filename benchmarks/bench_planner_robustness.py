@@ -81,7 +81,11 @@ def main() -> None:
             plan = planner.plan(request)
             usable, stage = True, ""
             unsafe = not recheck(planner, request, plan)
-            solve_time, iterations, cost = plan.solve_time, plan.solution.iterations, plan.solution.cost
+            solve_time, iterations, cost = (
+                plan.solve_time,
+                plan.solution.iterations,
+                plan.solution.cost,
+            )
         except PlanningError as err:
             usable, unsafe, stage = False, False, err.stage
             solve_time, iterations, cost = time.perf_counter() - started, 0, np.nan

@@ -44,7 +44,33 @@ def step_cost(sim: Simulator, currents: np.ndarray, steps: int) -> tuple[float, 
     return float(np.median(walls)), float(np.median(cpus))
 
 
+def rk4_floor(steps: int) -> float:
+    """CPU time (s) of the bare RK4 step: four Pinocchio ABA solves and the stage sums, no
+    contacts, friction, sensors or glue; the same-run baseline the step costs are relative to
+    (stable against the machine's load, unlike absolute times)."""
+    import pinocchio as pin
+
+    from wam_description.model import shared_model
+
+    model = shared_model("pawn").model
+    data = model.createData()
+    q, v, tau, h = Q_PLANE.copy(), np.zeros(4), np.zeros(4), 1e-3
+    cpus = []
+    for _ in range(5):
+        cpu = time.process_time()
+        for _ in range(steps):
+            a1 = pin.aba(model, data, q, v, tau)
+            a2 = pin.aba(model, data, q + 0.5 * h * v, v + 0.5 * h * a1, tau)
+            a3 = pin.aba(model, data, q + 0.5 * h * v, v + 0.5 * h * a2, tau)
+            a4 = pin.aba(model, data, q + h * v, v + h * a3, tau)
+            _ = v + h / 6.0 * (a1 + 2.0 * (a2 + a3) + a4)
+        cpus.append((time.process_time() - cpu) / steps)
+    return float(np.median(cpus))
+
+
 def step_costs(steps: int) -> None:
+    floor = rk4_floor(steps)
+    print(f"baseline: bare RK4 step (4 ABA) CPU {floor * 1e6:.1f} us")
     cases = []
     free = Simulator(SimulatorConfig())
     free.set_disturbances(Disturbances(joint_friction=True))
@@ -68,7 +94,7 @@ def step_costs(steps: int) -> None:
         period = sim.config.period
         print(
             f"step cost {name:36s} CPU {cpu * 1e6:6.1f} us = {cpu / period:6.1%} of the period"
-            f" (wall {wall * 1e6:6.1f} us = {wall / period:6.1%})"
+            f" (wall {wall * 1e6:6.1f} us = {wall / period:6.1%}); {cpu / floor:4.1f} x baseline"
         )
 
 

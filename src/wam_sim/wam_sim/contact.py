@@ -184,6 +184,7 @@ class ContactKinematics:
                 for s, r in zip(environment.surfaces, environment.radii, strict=True)
             ]
         )
+        self._offsets = self.offsets.tolist()
         # [c₁ … c_m, c̈₁ … c̈_m, 1]: centres, their accelerations at q̈ = 0 and a 1, so that
         # one product gives [φ; Ṅ_jᵀ q̇] (φᵢ = nᵢᵀ cᵢ − offsetᵢ, Ṅ_jᵀ q̇ = nᵢᵀ c̈ᵢ)
         self._points = np.ones(6 * m + 1)
@@ -223,15 +224,15 @@ class ContactKinematics:
         np.dot(self.rows, v, out=self.gap_rate)
         np.dot(self._point_map, self._points, out=self.state[m:])
 
-    def gaps_at(self, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    def gaps_at(self, data: pin.Data, q: np.ndarray) -> list[float]:
         """Gaps ``φ`` (m) at ``q`` by forward kinematics only (cheaper than :meth:`evaluate`;
-        leaves :attr:`gap` and :attr:`centres` unchanged)."""
+        leaves :attr:`gap` and :attr:`centres` unchanged). Python floats: at most two."""
         model = self.model
         pin.forwardKinematics(model, data, q)
-        centres = np.array(
-            [pin.updateFramePlacement(model, data, f).translation for f in self.frame_ids]
-        ).reshape(-1, 3)
-        return np.einsum("ij,ij->i", self.normals, centres) - self.offsets
+        return [
+            float(n.dot(pin.updateFramePlacement(model, data, f).translation)) - offset
+            for n, f, offset in zip(self.normals, self.frame_ids, self._offsets, strict=True)
+        ]
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting

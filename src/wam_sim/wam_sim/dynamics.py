@@ -132,7 +132,9 @@ class ContactDynamics:
         self.contacts = ContactKinematics(self.model, environment)
         self.forces = np.zeros(environment.count)
         self.in_contact = np.zeros(environment.count, dtype=bool)
+        self._in_contact: list[bool] = [False] * environment.count
         self._active: list[int] = []
+        self._rows_independent: bool | None = None
         w, identity = self.omega, np.eye(environment.count)
         self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
         if in_contact is not None:
@@ -142,22 +144,28 @@ class ContactDynamics:
     def rigid(self) -> bool:
         return self.environment.count > 0 and self.environment.kind is ContactKind.RIGID
 
-    def set_active(self, in_contact: np.ndarray) -> None:
+    def set_active(self, in_contact) -> None:
         """Fix the rigid active set (for the stages of a sub-step)."""
         self.in_contact[:] = in_contact
+        self._in_contact = self.in_contact.tolist()
+        self._rows_independent = None
         self._active = np.flatnonzero(self.in_contact).tolist()
 
     def update_active_set(self, q: np.ndarray) -> None:
         """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``."""
+        self._rows_independent = None
         gap = self.contacts.gaps_at(self.data, q)
-        self.set_active((gap <= 0.0) | (self.in_contact & (gap <= HOLD_TOLERANCE)))
+        was = self._in_contact
+        now = [g <= 0.0 or (w and g <= HOLD_TOLERANCE) for g, w in zip(gap, was, strict=True)]
+        if now != was:
+            self.set_active(now)
 
     def free_gap(self, q: np.ndarray) -> float:
         """Smallest gap at ``q`` of the contacts not in contact (``inf`` if none)."""
-        free = ~self.in_contact
-        if not free.any():
+        if all(self._in_contact):
             return np.inf
-        return float(self.contacts.gaps_at(self.data, q)[free].min())
+        gap = self.contacts.gaps_at(self.data, q)
+        return min(g for g, w in zip(gap, self._in_contact, strict=True) if not w)
 
     def approaching(self) -> bool:
         """Whether a contact in the active set closes (as last evaluated): needs an impact."""
@@ -199,7 +207,9 @@ class ContactDynamics:
         # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
         # Otherwise (or with dependent rows) solve the LCP.
-        if len(active) == 1 or _independent(rows):
+        if self._rows_independent is None:  # once per sub-step: the rank does not change within
+            self._rows_independent = len(active) == 1 or _independent(rows)
+        if self._rows_independent:
             a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
             lam = self.data.lambda_c.tolist()
             if all(f >= 0.0 for f in lam):

@@ -283,7 +283,7 @@ class Simulator:
         contact."""
         dyn = self.dynamics
         if dyn.rigid:
-            gap = dyn.contacts.gaps_at(dyn.data, self.q)
+            gap = np.array(dyn.contacts.gaps_at(dyn.data, self.q))
             dyn.set_active(gap <= HOLD_TOLERANCE)
 
     # --- state ------------------------------------------------------------------------
