@@ -70,7 +70,7 @@ def walls_task():
     contacts = PointContacts(names.DUMBBELL_SPHERE_FRAMES, normals)
     points = np.array([s.point for s in environment.surfaces])
     path = ConstrainedReference(sim.wam, contacts, points, (0, 1), environment.radii)
-    amplitude = np.array([0.0, 0.0, 0.2, 0.2])
+    amplitude = np.array([0.0, 0.0, 0.05, 0.05])  # reach of the §4.5 V at Q_WALLS
 
     def reference(t):
         s, c = np.sin(W * t), np.cos(W * t)

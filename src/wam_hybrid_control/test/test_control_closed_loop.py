@@ -150,7 +150,7 @@ def test_dual_contact_on_two_walls_decouples():
         (0, 1),
         environment.radii,
     )
-    amplitude, w = np.array([0.0, 0.0, 0.2, 0.2]), 2 * np.pi * 0.5
+    amplitude, w = np.array([0.0, 0.0, 0.05, 0.05]), 2 * np.pi * 0.5  # reach of the §4.5 V
     forces = lambda t: [4.0 + 2.0 * np.sin(2 * np.pi * 0.4 * t), 4.0]  # noqa: E731
 
     def reference(t):
