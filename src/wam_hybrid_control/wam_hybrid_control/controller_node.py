@@ -5,7 +5,10 @@ Subscribes ``wam/joint_states_estimated`` (``sensor_msgs/JointState``: q and q̇
 frame ``wam_base``: the wrench the surface exerts on the probe, moment about the base origin).
 Publishes ``wam/joint_torque_command`` (``JointTorqueCommand``, ``cycle`` = k of the state it
 was computed from): exactly one command per arriving state (event-driven, so it runs in
-lockstep with the simulator and in real time with the driver), never from a timer. A state
+lockstep with the simulator and in real time with the driver), never from a timer.
+With each command it publishes ``wam/hybrid_control/reference`` (``HybridReference``: the
+q_d, q̇_d, q̈_d and desired wrench that command tracked, same stamp and cycle), so any
+recording shows desired against actual. A state
 of the cycle already answered (a resend) gets the same command again; an older one is rejected
 while a goal runs (with no goal, time going back is taken as a restarted source).
 
@@ -63,7 +66,7 @@ from wam_hybrid_control.execution import (
 )
 from wam_hybrid_control.hybrid_law import Gains
 from wam_interfaces.action import ExecuteHybridTrajectory
-from wam_interfaces.msg import JointTorqueCommand
+from wam_interfaces.msg import HybridReference, JointTorqueCommand
 
 PACKAGE = "wam_hybrid_control"
 NODE_NAME = "controller_node"
@@ -173,6 +176,11 @@ class ControllerNode(Node):
         self.pub = self.create_publisher(
             JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
         )
+        self.reference = HybridReference()
+        self.reference.header.frame_id = names.BASE_FRAME
+        self.reference_pub = self.create_publisher(
+            HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
+        )
         self.create_subscription(
             JointState, names.JOINT_STATES_ESTIMATED_TOPIC, self.on_state, RECEIVED
         )
@@ -269,9 +277,22 @@ class ControllerNode(Node):
         command.cycle = cycle
         command.effort = tau.tolist()
         self.pub.publish(command)
+        self.publish_reference(msg.header.stamp, cycle)
         self.status["commands"] += 1
         if self.active is not None:
             self._report(outcome)
+
+    def publish_reference(self, stamp: Any, cycle: int) -> None:
+        """The reference this cycle's command tracked (``wam/hybrid_control/reference``)."""
+        c, msg = self.controller, self.reference
+        ref = c.reference
+        msg.header.stamp, msg.cycle = stamp, cycle
+        msg.active, msg.in_contact = c.reference_active, c.reference_in_contact
+        msg.positions, msg.velocities = ref.q.tolist(), ref.v.tolist()
+        msg.accelerations = ref.a.tolist()
+        f, m = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = ref.wrench.tolist()
+        self.reference_pub.publish(msg)
 
     # --- goals ----------------------------------------------------------------------------
     def _report(self, outcome) -> None:

@@ -295,6 +295,9 @@ class HybridController:
         self._zero = np.zeros(wam.nq)
         self._zero_wrench = np.zeros(6)
         self._last_cycle: int | None = None
+        # the reference of the last step, and whether it was a goal's (and a contact goal's)
+        self.reference: Reference | None = None
+        self.reference_active = self.reference_in_contact = False
 
     def _hold_gains(self) -> Gains:
         s, zeros = self.settings, np.zeros(self.wam.nq)
@@ -357,6 +360,8 @@ class HybridController:
             return self._abort(q, v, dt, reason, elapsed)
         measured = self._zero_wrench if wrench is None else wrench
         tau = self.law.torque(q, v, ref, measured, dt)
+        self.reference, self.reference_active = ref, True
+        self.reference_in_contact = self.goal.contacts is not None
         if not np.all(np.isfinite(tau)):
             return self._abort(q, v, dt, "non-finite torque", elapsed)
         self.statistics.saturated += int(self.law.saturated)
@@ -404,4 +409,5 @@ class HybridController:
         if self.hold_pose is None:
             self.hold_pose = np.array(q, dtype=float)
         ref = Reference(self.hold_pose, self._zero, self._zero, self._zero_wrench)
+        self.reference, self.reference_active, self.reference_in_contact = ref, False, False
         return self._hold_law.torque(q, v, ref, self._zero_wrench, dt)
