@@ -27,6 +27,7 @@ setup(
             "bag_recorder = wam_bringup.recorder_node:main",
             "run_task = wam_bringup.run_task:main",
             "analyze_run = wam_bringup.analysis:main",
+            "node_container = wam_bringup.node_container:main",
         ]
     },
 )

@@ -2,14 +2,27 @@
 # (launch/sim.launch.py) and the main job (run_task) both read, so they cannot drift.
 # Each node runs with its package's parameter file share/<package>/config/<package>.yaml
 # (its section is named after the executable) plus the overrides the arguments below set.
+# The main job starts the nodes in this order and waits for each to come up; the simulator
+# (the loop's clock) comes last, so the controller holds the arm from its first cycle and the
+# driver can enable its outputs at start-up (main_job overrides below).
 nodes:
-  - {package: wam_sim, executable: sim_node}
-  - {package: wam_drivers, executable: stg_driver_node}
-  - {package: wam_drivers, executable: velocity_estimator_node}
-  - {package: wam_drivers, executable: jr3_node}
-  - {package: wam_hybrid_control, executable: controller_node}
-  - {package: wam_planner, executable: planner_node}
-  - {package: wam_interp, executable: interp_node}
+  - {package: wam_drivers, executable: stg_driver_node, class: "wam_drivers.stg_driver_node:StgDriverNode"}
+  - {package: wam_drivers, executable: velocity_estimator_node, class: "wam_drivers.velocity_estimator_node:VelocityEstimatorNode"}
+  - {package: wam_drivers, executable: jr3_node, class: "wam_drivers.jr3_node:Jr3Node"}
+  - {package: wam_hybrid_control, executable: controller_node, class: "wam_hybrid_control.controller_node:ControllerNode"}
+  - {package: wam_planner, executable: planner_node, class: "wam_planner.planner_node:PlannerNode"}
+  - {package: wam_interp, executable: interp_node, class: "wam_interp.interp_node:InterpNode"}
+  - {package: wam_sim, executable: sim_node, class: "wam_sim.sim_node:SimNode"}
+
+# Process layouts: nodes listed in a group share one process (wam_bringup node_container,
+# one EventsExecutor), the others run in processes of their own. "loop" (default) puts the
+# nodes of the 1 kHz chain driver -> estimator -> controller (and the JR3 node) together;
+# benchmarks/bench_system.py measures both layouts.
+layout: loop
+layouts:
+  separate: {}
+  loop:
+    loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
 
 # Launch arguments (ros2 launch wam_bringup sim.launch.py NAME:=VALUE) and main-job options:
 # each sets the listed parameter of the listed nodes.
@@ -24,8 +37,20 @@ arguments:
     default: lockstep
     choices: [lockstep, real_time]
     sets: {sim_node: timing_mode}
+    # Per value: further parameters. In lockstep a cycle lasts as long as the slowest node
+    # needs (wall clock), so the wall-clock watchdogs get the time a loaded machine takes.
+    values:
+      lockstep:
+        controller_node: {state_timeout: 5.0}
+        stg_driver_node: {command_timeout: 5.0}
+      real_time: {}
   law:
     description: "control law: joint_space (Eq. 4.3.6), fisher (Eq. 4.3.17) or operational_space (§4.1)"
     default: joint_space
     choices: [joint_space, fisher, operational_space]
     sets: {controller_node: law}
+
+# Parameters the main job sets on top (a launch-file user enables the driver with
+# wam/driver/enable once the controller runs).
+main_job:
+  stg_driver_node: {enable_outputs_on_start: true}

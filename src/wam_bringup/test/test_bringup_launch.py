@@ -14,7 +14,7 @@ from typing import ClassVar
 
 import pytest
 
-from wam_bringup.system import arguments, node_set
+from wam_bringup.system import arguments, node_set, processes
 from wam_description.rejections import InputError
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "sim.launch.py"
@@ -55,30 +55,68 @@ def load_launch_file():
 
 @pytest.mark.parametrize(
     "values",
-    [{}, {"payload": "dumbbell", "timing_mode": "real_time", "law": "fisher"}],
+    [
+        {},
+        {"layout": "separate"},
+        {"payload": "dumbbell", "timing_mode": "real_time", "law": "fisher", "layout": "loop"},
+    ],
 )
 def test_launch_file_starts_the_node_set(launch_stand_ins, values):
+    import yaml
+
     description = load_launch_file()
     *declared, opaque = description.args[0]
-    assert {d.args[0]: d.kwargs["default_value"] for d in declared} == {
-        name: a.default for name, a in arguments().items()
-    }
-    LaunchConfiguration.values = {name: a.default for name, a in arguments().items()} | values
-    nodes = opaque.kwargs["function"](context=None)
-    expected = node_set(values)
-    assert [(n.kwargs["package"], n.kwargs["executable"]) for n in nodes] == [
-        (e.package, e.executable) for e in expected
+    defaults = {name: a.default for name, a in arguments().items()} | {"layout": "loop"}
+    assert {d.args[0]: d.kwargs["default_value"] for d in declared} == defaults
+    LaunchConfiguration.values = defaults | values
+    launched = opaque.kwargs["function"](context=None)
+    node_values = {k: v for k, v in values.items() if k != "layout"}
+    expected = processes(node_set(node_values), values.get("layout"))
+    assert [(n.kwargs["package"], n.kwargs["executable"]) for n in launched] == [
+        (p.package, p.executable) for p in expected
     ]
-    for node, launch in zip(nodes, expected, strict=True):
-        parameter_file, overrides = node.kwargs["parameters"]
-        assert Path(parameter_file) == launch.parameter_file and overrides == launch.overrides
-        assert node.kwargs["name"] == launch.executable
+    for action, process in zip(launched, expected, strict=True):
+        if not process.shared:
+            (node,) = process.nodes
+            parameter_file, overrides = action.kwargs["parameters"]
+            assert Path(parameter_file) == node.parameter_file and overrides == node.overrides
+            assert action.kwargs["name"] == node.executable
+            continue
+        assert "name" not in action.kwargs  # a name would rename every node of the process
+        assert action.kwargs["arguments"] == ["--nodes", *(n.node_class for n in process.nodes)]
+        *files, overrides_file = action.kwargs["parameters"]
+        assert [Path(f) for f in files] == list(
+            dict.fromkeys(n.parameter_file for n in process.nodes)
+        )
+        assert yaml.safe_load(Path(overrides_file).read_text()) == (process.overrides() or None)
+
+
+def test_layouts_group_the_loop_nodes():
+    separate = processes(node_set(), "separate")
+    assert [p.executable for p in separate] == [n.executable for n in node_set()]
+    loop = processes(node_set(), "loop")
+    shared = [p for p in loop if p.shared]
+    assert len(shared) == 1 and shared[0].executable == "node_container"
+    assert [n.executable for n in shared[0].nodes] == [
+        "stg_driver_node", "velocity_estimator_node", "jr3_node", "controller_node"
+    ]  # fmt: skip
+    assert sum(len(p.nodes) for p in loop) == len(node_set())
+    with pytest.raises(InputError, match="layout 'fast' is not one of"):
+        processes(node_set(), "fast")
 
 
 def test_node_set_applies_arguments_and_rejects_bad_ones():
     nodes = {n.executable: n for n in node_set({"payload": "dumbbell", "law": "fisher"})}
     assert nodes["sim_node"].overrides == {"payload": "dumbbell", "timing_mode": "lockstep"}
-    assert nodes["controller_node"].overrides == {"payload": "dumbbell", "law": "fisher"}
+    assert "enable_outputs_on_start" not in nodes["stg_driver_node"].overrides
+    main = {n.executable: n for n in node_set(main_job=True)}
+    assert main["stg_driver_node"].overrides == {"enable_outputs_on_start": True}
+    assert list(main)[-1] == "sim_node"  # the clock starts last
+    assert nodes["controller_node"].overrides == {
+        "payload": "dumbbell",
+        "law": "fisher",
+        "state_timeout": 5.0,
+    }
     assert nodes["sim_node"].ros_arguments()[:3] == [
         "--ros-args",
         "--params-file",

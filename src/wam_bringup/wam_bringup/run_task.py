@@ -39,12 +39,11 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
-from wam_bringup.system import node_set
+from wam_bringup.system import default_layout, layouts, node_set, processes
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
 from wam_description import names
 from wam_description.node_process import NodeProcess
@@ -61,6 +60,7 @@ from wam_interfaces.srv import (
 
 STARTUP_TIMEOUT = 60.0  # s for every node to come up
 CALL_TIMEOUT = 60.0  # s per service call (planning included)
+MIN_REAL_TIME_FACTOR = 0.02  # wall-clock limits of robot-time work assume at least this speed
 DISTURBANCES = {
     "none": SetDisturbances.Request(),
     # §4.4: white-noise joint torques; plus the sensor noise a real JR3 has
@@ -209,6 +209,7 @@ class MainJob:
             "law": args.law,
             "timing_mode": args.timing_mode,
             "disturbances": args.disturbances,
+            "layout": args.layout,
             "segments": {},
         }
         self.client: TaskClient | None = None
@@ -241,16 +242,14 @@ class MainJob:
             logs,
         )
         self.processes.append(recorder)
-        for node in node_set(values):
-            self.say(f"starting {node.package} {node.executable}")
-            self.processes.append(
-                NodeProcess(
-                    install, node.package, node.executable, [*node.ros_arguments(), *remap], logs
-                )
-            )
         deadline = time.monotonic() + STARTUP_TIMEOUT
-        for process in self.processes[1:]:
-            while "publishes:" not in process.output():
+        for launch in processes(node_set(values, main_job=True), self.args.layout):
+            self.say(f"starting {', '.join(n.executable for n in launch.nodes)}")
+            arguments = launch.arguments(launch.write_overrides(logs) if launch.shared else None)
+            process = NodeProcess(install, launch.package, launch.executable,
+                                  [*arguments, *remap], logs)  # fmt: skip
+            self.processes.append(process)
+            while process.output().count("publishes:") < len(launch.nodes):
                 if not process.alive() or time.monotonic() > deadline:
                     raise RuntimeError(f"{process.name} did not start:\n{process.output()}")
                 time.sleep(0.1)
@@ -268,10 +267,7 @@ class MainJob:
     # --- steps ---------------------------------------------------------------------------
     def run(self) -> None:
         client = self.client = TaskClient()
-        self.start_nodes(client.get_namespace())
-        reply = client.call(SetBool, names.DRIVER_ENABLE_SERVICE, SetBool.Request(data=True))
-        if not reply.success:
-            raise RuntimeError(f"driver refused to enable its outputs: {reply.message}")
+        self.start_nodes(client.get_namespace())  # the driver enables its outputs at start
         client.call(SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE,
                     DISTURBANCES[self.args.disturbances])  # fmt: skip
         self.calibrate()
@@ -290,20 +286,24 @@ class MainJob:
     def calibrate(self) -> None:
         self.say("JR3 calibration: slow tour of the calibration poses, readings at rest")
         q = self.client.wait_for_state(30.0)
-        tour = pose_tour("calibration", q, CALIBRATION_POSES, move=1.0, dwell=0.6)
+        self.say(f"arm at q = {np.round(q, 4).tolist()} rad")
+        tour = pose_tour("calibration", q, CALIBRATION_POSES, move=1.5, dwell=0.5)
         done: dict[str, Any] = {}
 
+        # wall-clock limit: lockstep runs as fast as the loop does (down to RTF 0.02 allowed)
+        limit = tour.duration / MIN_REAL_TIME_FACTOR
+
         def collect() -> None:
-            request = CalibrateForceSensor.Request(min_samples=0, timeout=tour.duration + 30.0)
+            request = CalibrateForceSensor.Request(min_samples=0, timeout=limit)
             done["reply"] = self.client.call(
                 CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, request,
-                timeout=tour.duration + 60.0,
+                timeout=limit + CALL_TIMEOUT,
             )  # fmt: skip
 
         collector = threading.Thread(target=collect, daemon=True)
         collector.start()
         self.execute(tour, None)
-        collector.join(120.0)
+        collector.join(limit + CALL_TIMEOUT)
         reply = done.get("reply")
         if reply is None or not reply.success:
             raise RuntimeError(f"calibration failed: {getattr(reply, 'message', 'no reply')}")
@@ -387,6 +387,8 @@ def run(argv: list[str]) -> None:
                         choices=("joint_space", "fisher", "operational_space"))  # fmt: skip
     parser.add_argument("--timing-mode", default="lockstep", choices=("lockstep", "real_time"))
     parser.add_argument("--disturbances", default="thesis", choices=sorted(DISTURBANCES))
+    parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
+                        help="process layout of config/system.yaml")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
     run_dir = args.output_dir / time.strftime(f"task-{args.scenario}-%Y%m%d-%H%M%S")

@@ -28,6 +28,7 @@ class Argument:
     default: str
     choices: tuple[str, ...]
     sets: dict[str, str]  # node (executable) name -> parameter name
+    values: dict[str, dict[str, dict[str, Any]]]  # value -> node -> further parameters
 
 
 @dataclass(frozen=True)
@@ -38,6 +39,7 @@ class NodeLaunch:
     executable: str
     parameter_file: Path
     overrides: dict[str, Any] = field(default_factory=dict)
+    node_class: str = ""  # module:Class, for a shared process
 
     def ros_arguments(self) -> list[str]:
         """The command-line ROS arguments ``ros2 run`` would be given for this node."""
@@ -65,13 +67,15 @@ def arguments() -> dict[str, Argument]:
             str(entry["default"]),
             tuple(entry["choices"]),
             dict(entry["sets"]),
+            dict(entry.get("values", {})),
         )
         for name, entry in _document()["arguments"].items()
     }
 
 
-def node_set(values: dict[str, str] | None = None) -> list[NodeLaunch]:
-    """The nodes with the overrides of the argument ``values`` (defaults for the others).
+def node_set(values: dict[str, str] | None = None, main_job: bool = False) -> list[NodeLaunch]:
+    """The nodes with the overrides of the argument ``values`` (defaults for the others),
+    and with ``main_job`` the main job's own overrides, in start order.
 
     Raises :class:`InputError` for an unknown argument or a value outside its choices.
     """
@@ -87,12 +91,87 @@ def node_set(values: dict[str, str] | None = None) -> list[NodeLaunch]:
             raise InputError(f"{name}: {value!r} is not one of {list(argument.choices)}")
         for node, parameter in argument.sets.items():
             overrides.setdefault(node, {})[parameter] = value
+        for node, parameters in argument.values.get(value, {}).items():
+            overrides.setdefault(node, {}).update(parameters)
+    if main_job:
+        for node, parameters in _document()["main_job"].items():
+            overrides.setdefault(node, {}).update(parameters)
     return [
         NodeLaunch(
             entry["package"],
             entry["executable"],
             config_path(entry["package"]),
             overrides.get(entry["executable"], {}),
+            entry["class"],
         )
         for entry in _document()["nodes"]
     ]
+
+
+@dataclass(frozen=True)
+class ProcessLaunch:
+    """One process of a layout: a node's own executable, or ``node_container`` with several
+    nodes (in the order of the node set)."""
+
+    name: str
+    nodes: tuple[NodeLaunch, ...]
+
+    @property
+    def shared(self) -> bool:
+        return len(self.nodes) > 1
+
+    @property
+    def package(self) -> str:
+        return "wam_bringup" if self.shared else self.nodes[0].package
+
+    @property
+    def executable(self) -> str:
+        return "node_container" if self.shared else self.nodes[0].executable
+
+    def arguments(self, overrides_file: Path | None = None) -> list[str]:
+        """Command-line arguments; a shared process takes the nodes' overrides from
+        ``overrides_file`` (written by :meth:`write_overrides`), as ``-p`` would apply to all."""
+        if not self.shared:
+            return self.nodes[0].ros_arguments()
+        args = ["--nodes", *(n.node_class for n in self.nodes), "--ros-args"]
+        for file in dict.fromkeys(n.parameter_file for n in self.nodes):
+            args += ["--params-file", str(file)]
+        if overrides_file is not None:
+            args += ["--params-file", str(overrides_file)]
+        return args
+
+    def overrides(self) -> dict[str, Any]:
+        """The nodes' overrides as a parameter-file document keyed by node name."""
+        return {n.executable: {"ros__parameters": n.overrides} for n in self.nodes if n.overrides}
+
+    def write_overrides(self, directory: Path) -> Path:
+        path = Path(directory) / f"{self.name}.overrides.yaml"
+        path.write_text(yaml.safe_dump(self.overrides()))
+        return path
+
+
+def layouts() -> dict[str, dict[str, list[str]]]:
+    """Process layouts by name: group name -> the nodes (executables) sharing a process."""
+    return dict(_document()["layouts"])
+
+
+def default_layout() -> str:
+    return str(_document()["layout"])
+
+
+def processes(nodes: list[NodeLaunch], layout: str | None = None) -> list[ProcessLaunch]:
+    """The processes of ``layout`` (default: the file's) for ``nodes``, in start order: a
+    group starts where its first node stands."""
+    groups = layouts().get(layout or default_layout())
+    if groups is None:
+        raise InputError(f"layout {layout!r} is not one of {sorted(layouts())}")
+    group_of = {node: group for group, members in groups.items() for node in members}
+    result: list[ProcessLaunch] = []
+    for node in nodes:
+        group = group_of.get(node.executable)
+        if group is None:
+            result.append(ProcessLaunch(node.executable, (node,)))
+        elif all(p.name != group for p in result):
+            members = tuple(n for n in nodes if group_of.get(n.executable) == group)
+            result.append(ProcessLaunch(group, members))
+    return result

@@ -44,36 +44,49 @@ _PARAMETER_SERVICES = (
 )
 
 
+_STOP = threading.Event()  # set by SIGINT/SIGTERM in a run_node process
+
+
 def _stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (Python handlers: no exception inside callbacks)."""
-    stop = threading.Event()
+    """The event SIGINT and SIGTERM set (Python handlers: no exception inside callbacks)."""
 
     def handler(signum: int, frame: Any) -> None:
-        stop.set()
+        _STOP.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
-    return stop
+    return _STOP
 
 
-def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
+def stop_requested() -> bool:
+    """True once the process was asked to stop: a callback that runs long (a service that
+    collects data) checks it and returns early, so the node can shut down."""
+    return _STOP.is_set()
+
+
+def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
     """``main()`` body of a node executable: init, spin until SIGINT/SIGTERM, clean shutdown.
 
-    ROS arguments (``--ros-args -r __ns:=/ns -p name:=value ...``) are taken from
-    ``sys.argv``. A bad parameter (:class:`InputError` from the node's constructor) stops the
-    process with one line on stderr and exit status 2; a signal ends it with status 0.
+    Several ``make_nodes`` share the process and one executor (as ROS 2 composition does):
+    each stays a separate node talking over topics. ROS arguments (``--ros-args -r
+    __ns:=/ns -p name:=value ...``) are taken from ``sys.argv``. A bad parameter
+    (:class:`InputError` from a node's constructor) stops the process with one line on stderr
+    and exit status 2; a signal ends it with status 0.
     """
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = _stop_on_signals()
-    node = executor = None
+    nodes: list[Node] = []
+    executor = None
     try:
         try:
-            node = make_node()
+            for make_node in make_nodes:
+                nodes.append(make_node())
         except InputError as err:  # bad parameters: one clear line, no traceback
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
         executor = executor_factory()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
@@ -81,7 +94,7 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
 

@@ -56,6 +56,7 @@ from wam_description.node_support import (
     publish_rejections_periodically,
     run_node,
     seconds,
+    stop_requested,
 )
 from wam_description.parameters import LiveParameters, Spec
 from wam_description.reference import gravity, payload_names
@@ -328,7 +329,7 @@ class Jr3Node(Node):
         end, next_report = now + timeout, now
         checked = 0
         streams = ((self.raw_sub, self.on_raw), (self.state_sub, self.on_joint_states))
-        while now < end:
+        while now < end and not stop_requested():
             idle = True
             for sub, handle in streams:
                 with sub.handle:
