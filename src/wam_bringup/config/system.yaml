@@ -16,13 +16,14 @@ nodes:
 
 # Process layouts: nodes listed in a group share one process (wam_bringup node_container,
 # one EventsExecutor), the others run in processes of their own. "loop" (default) puts the
-# nodes of the 1 kHz chain driver -> estimator -> controller (and the JR3 node) together;
+# nodes of the 1 kHz chain driver -> estimator -> controller together (jr3_node apart: its
+# calibration service collects readings inside its callback, which would stall the chain);
 # benchmarks/bench_system.py measures both layouts.
 layout: loop
 layouts:
   separate: {}
   loop:
-    loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
+    loop: [stg_driver_node, velocity_estimator_node, controller_node]
 
 # Launch arguments (ros2 launch wam_bringup sim.launch.py NAME:=VALUE) and main-job options:
 # each sets the listed parameter of the listed nodes.

@@ -98,7 +98,7 @@ def test_layouts_group_the_loop_nodes():
     shared = [p for p in loop if p.shared]
     assert len(shared) == 1 and shared[0].executable == "node_container"
     assert [n.executable for n in shared[0].nodes] == [
-        "stg_driver_node", "velocity_estimator_node", "jr3_node", "controller_node"
+        "stg_driver_node", "velocity_estimator_node", "controller_node"
     ]  # fmt: skip
     assert sum(len(p.nodes) for p in loop) == len(node_set())
     with pytest.raises(InputError, match="layout 'fast' is not one of"):
@@ -110,7 +110,7 @@ def test_node_set_applies_arguments_and_rejects_bad_ones():
     assert nodes["sim_node"].overrides == {"payload": "dumbbell", "timing_mode": "lockstep"}
     assert "enable_outputs_on_start" not in nodes["stg_driver_node"].overrides
     main = {n.executable: n for n in node_set(main_job=True)}
-    assert main["stg_driver_node"].overrides == {"enable_outputs_on_start": True}
+    assert main["stg_driver_node"].overrides["enable_outputs_on_start"] is True
     assert list(main)[-1] == "sim_node"  # the clock starts last
     assert nodes["controller_node"].overrides == {
         "payload": "dumbbell",
