@@ -1,8 +1,12 @@
-"""The suite's main job on the simulator, end to end.
+"""The suite's main job on the simulator, end to end (``scripts/demo``).
 
-Starts the suite's nodes (each in its own process, from its installed executable), runs the
-thesis' examples through their services and the simulator's figure runs, saves every figure
-under ``runs/demo-<time>/``, and stops the nodes by PID. Run it with ``scripts/demo``.
+Default: the compliant-motion task (``ros2 run wam_bringup run_task``): the whole node set,
+JR3 calibration, a plan on the surface, hybrid execution, a rosbag2 bag, figures and
+``summary.json`` in ``runs/task-<scenario>-<time>/``. Its options pass through, e.g.
+``scripts/demo --scenario walls --law fisher --disturbances all``.
+
+``scripts/demo --examples``: the thesis' examples one by one (each node in its own process,
+from its installed executable), every figure under ``runs/demo-<time>/``.
 """
 
 from __future__ import annotations
@@ -72,8 +76,25 @@ def run_example(
     return result.returncode == 0
 
 
+def run_task(arguments: Sequence[str]) -> int:
+    """The main job, its output folder under runs/ unless the arguments name another."""
+    command = [str(installed_executable(INSTALL, "wam_bringup", "run_task"))]
+    if "--output-dir" not in arguments:
+        command += ["--output-dir", str(WORKSPACE / "runs")]
+    try:
+        return subprocess.run([*command, *arguments]).returncode
+    except KeyboardInterrupt:  # run_task got the Ctrl-C too: it stops its nodes and reports
+        return 130
+
+
 def main() -> int:
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    if "--examples" not in sys.argv[1:]:
+        return run_task(sys.argv[1:])
+    return examples()
+
+
+def examples() -> int:
     run_dir = WORKSPACE / "runs" / time.strftime("demo-%Y%m%d-%H%M%S")
     log_dir = run_dir / "logs"
     log_dir.mkdir(parents=True)

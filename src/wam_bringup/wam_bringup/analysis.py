@@ -82,6 +82,27 @@ class Run:
         return {}
 
 
+PER_CYCLE_TOPICS = (
+    names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC,
+    names.JOINT_STATES_TOPIC,
+    names.JOINT_TORQUE_COMMAND_TOPIC,
+    names.HYBRID_REFERENCE_TOPIC,
+)
+
+
+def recording_gaps(run: Run, contacts: int) -> dict[str, int]:
+    """Per topic published once per cycle: cycles missing between its first and last one.
+
+    In lockstep every cycle's messages are published, so a gap is a message the recording
+    lost (zero everywhere: the bag holds every message of those topics)."""
+    topics = [*PER_CYCLE_TOPICS, *(names.sim_contact_wrench_topic(i) for i in range(contacts))]
+    gaps = {}
+    for topic in topics:
+        cycles = sorted(run.get(topic))
+        gaps[topic] = (cycles[-1] - cycles[0] + 1 - len(cycles)) if cycles else -1
+    return gaps
+
+
 def _aligned(*maps: dict[int, Any]) -> list[int]:
     common = set(maps[0])
     for m in maps[1:]:
@@ -144,6 +165,7 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     truth_cycles = sorted(run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC))
     wall = np.array([run.receive[k] for k in truth_cycles]) * 1e-9
     summary = {
+        "recording_gaps": recording_gaps(run, contacts),
         "cycles": len(truth_cycles),
         "sim_time": len(truth_cycles) * PERIOD,
         "real_time_factor": (

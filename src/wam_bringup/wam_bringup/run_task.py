@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import threading
 import time
 from pathlib import Path
@@ -42,8 +41,9 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
+from wam_bringup.launcher import start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
-from wam_bringup.system import default_layout, layouts, node_set, processes
+from wam_bringup.system import default_layout, layouts, node_set, processes, recorder_launch
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
 from wam_description import names
 from wam_description.node_process import NodeProcess
@@ -69,11 +69,6 @@ DISTURBANCES = {
         torque_ripple=True, joint_friction=True, torque_noise=True, sensor_noise=True
     ),
 }
-
-
-def workspace_install() -> Path:
-    """The install tree this executable runs from (``install/<pkg>/lib/<pkg>/run_task``)."""
-    return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
 
 
 class TaskClient(Node):
@@ -220,49 +215,32 @@ class MainJob:
 
     # --- processes ----------------------------------------------------------------------
     def start_nodes(self, namespace: str) -> None:
-        install, logs = workspace_install(), self.run_dir / "logs"
+        logs = self.run_dir / "logs"
         values = {
             "payload": self.scenario.payload,
             "timing_mode": self.args.timing_mode,
             "law": self.args.law,
         }
-        remap = ["-r", f"__ns:={namespace}"] if namespace != "/" else []
-        recorder = NodeProcess(
-            install,
-            "wam_bringup",
-            "bag_recorder",
-            [
-                "--ros-args",
-                *remap,
-                "-p",
-                f"output:={self.run_dir / 'bag'}",
-                "-p",
-                f"topics:=[{', '.join(analysis.recorded_topics(self.scenario.contacts))}]",
-            ],
-            logs,
+        topics = analysis.recorded_topics(self.scenario.contacts)
+        recorder_args = ["-p", f"output:={self.run_dir / 'bag'}", "-p",
+                         f"topics:=[{', '.join(topics)}]"]  # fmt: skip
+        self.processes += start_processes(
+            [recorder_launch(recorder_args)], namespace, logs, STARTUP_TIMEOUT, self.say
         )
-        self.processes.append(recorder)
+        recorder = self.processes[0]
+        launches = processes(node_set(values, main_job=True), self.args.layout)
+        self.processes += start_processes(launches, namespace, logs, STARTUP_TIMEOUT, self.say)
         deadline = time.monotonic() + STARTUP_TIMEOUT
-        for launch in processes(node_set(values, main_job=True), self.args.layout):
-            self.say(f"starting {', '.join(n.executable for n in launch.nodes)}")
-            arguments = launch.arguments(launch.write_overrides(logs) if launch.shared else None)
-            process = NodeProcess(install, launch.package, launch.executable,
-                                  [*arguments, *remap], logs)  # fmt: skip
-            self.processes.append(process)
-            while process.output().count("publishes:") < len(launch.nodes):
-                if not process.alive() or time.monotonic() > deadline:
-                    raise RuntimeError(f"{process.name} did not start:\n{process.output()}")
-                time.sleep(0.1)
         while ALL_SUBSCRIBED not in recorder.output():
             if not recorder.alive() or time.monotonic() > deadline:
                 raise RuntimeError(f"bag_recorder did not subscribe:\n{recorder.output()}")
             time.sleep(0.1)
 
     def stop_nodes(self) -> None:
-        for process in reversed(self.processes):  # the recorder last: it sees everything
-            status = process.stop(timeout=20.0)
-            if status != 0:
-                self.say(f"{process.name} exited with status {status} (log: {process.log_path})")
+        # the recorder (started first) stops last: it sees everything
+        for note in stop_processes(self.processes):
+            self.say(note)
+        self.processes = []
 
     # --- steps ---------------------------------------------------------------------------
     def run(self) -> None:
@@ -270,7 +248,8 @@ class MainJob:
         self.start_nodes(client.get_namespace())  # the driver enables its outputs at start
         client.call(SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE,
                     DISTURBANCES[self.args.disturbances])  # fmt: skip
-        self.calibrate()
+        if self.args.calibration == "run":
+            self.calibrate()
         environment = self.scenario.environment()
         start = self.scenario.start
         self.free_move("approach", start, 2.0)
@@ -387,6 +366,8 @@ def run(argv: list[str]) -> None:
                         choices=("joint_space", "fisher", "operational_space"))  # fmt: skip
     parser.add_argument("--timing-mode", default="lockstep", choices=("lockstep", "real_time"))
     parser.add_argument("--disturbances", default="thesis", choices=sorted(DISTURBANCES))
+    parser.add_argument("--calibration", default="run", choices=("run", "skip"),
+                        help="skip: keep the JR3 node's calibration (quick runs)")  # fmt: skip
     parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
                         help="process layout of config/system.yaml")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))

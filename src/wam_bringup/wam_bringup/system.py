@@ -175,3 +175,17 @@ def processes(nodes: list[NodeLaunch], layout: str | None = None) -> list[Proces
             members = tuple(n for n in nodes if group_of.get(n.executable) == group)
             result.append(ProcessLaunch(group, members))
     return result
+
+
+def recorder_launch(ros_arguments: list[str]) -> ProcessLaunch:
+    """``bag_recorder`` as a process of its own, with ``ros_arguments`` (``-p …``)."""
+    node = NodeLaunch("wam_bringup", "bag_recorder", config_path("wam_bringup"))
+    return _ArgumentsLaunch("bag_recorder", (node,), tuple(ros_arguments))
+
+
+@dataclass(frozen=True)
+class _ArgumentsLaunch(ProcessLaunch):
+    extra: tuple[str, ...] = ()
+
+    def arguments(self, overrides_file: Path | None = None) -> list[str]:
+        return [*super().arguments(overrides_file), *self.extra]

@@ -1,0 +1,59 @@
+"""Start the node set's processes (a layout of :mod:`wam_bringup.system`) and wait for them.
+
+Used by the main job and the system benchmark; each process runs from its installed
+executable (what ``ros2 run`` executes) and is stopped by PID (:class:`NodeProcess`).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from wam_bringup.system import ProcessLaunch
+from wam_description.node_process import NodeProcess
+
+UP = "publishes:"  # the log line of node_support.log_interfaces, once per node
+
+
+def workspace_install() -> Path:
+    """The install tree this process runs from (the first entry of AMENT_PREFIX_PATH)."""
+    return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
+
+
+def start_processes(launches: list[ProcessLaunch], namespace: str, logs: Path, timeout: float,
+                    say: Callable[[str], None] = print) -> list[NodeProcess]:  # fmt: skip
+    """Start ``launches`` in order, each in ``namespace``, waiting until all its nodes are up.
+
+    Raises RuntimeError (after stopping what started) if one fails or is late.
+    """
+    install = workspace_install()
+    remap = ["-r", f"__ns:={namespace}"] if namespace != "/" else []
+    started: list[NodeProcess] = []
+    deadline = time.monotonic() + timeout
+    try:
+        for launch in launches:
+            say(f"starting {', '.join(n.executable for n in launch.nodes)}")
+            overrides = launch.write_overrides(logs) if launch.shared else None
+            arguments = [*launch.arguments(overrides), *remap]
+            process = NodeProcess(install, launch.package, launch.executable, arguments, logs)
+            started.append(process)
+            while process.output().count(UP) < len(launch.nodes):
+                if not process.alive() or time.monotonic() > deadline:
+                    raise RuntimeError(f"{process.name} did not start:\n{process.output()}")
+                time.sleep(0.1)
+    except BaseException:
+        stop_processes(started)
+        raise
+    return started
+
+
+def stop_processes(processes: list[NodeProcess], timeout: float = 20.0) -> list[str]:
+    """Stop in reverse start order; returns a note per process that did not exit with 0."""
+    notes = []
+    for process in reversed(processes):
+        status = process.stop(timeout=timeout)
+        if status != 0:
+            notes.append(f"{process.name} exited with status {status} (log: {process.log_path})")
+    return notes
