@@ -37,6 +37,7 @@ def recorded_topics(contacts: int) -> list[str]:
     return [
         names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC,
         *(names.sim_contact_wrench_topic(i) for i in range(max(contacts, 1))),
+        *(names.sim_contact_impulse_topic(i) for i in range(max(contacts, 1))),
         names.JOINT_STATES_TOPIC,
         names.JOINT_STATES_ESTIMATED_TOPIC,
         names.FT_CONTACT_WRENCH_TOPIC,
@@ -143,8 +144,11 @@ def signals(run: Run, contacts: int) -> dict[str, NDArray]:
     return out
 
 
-def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None) -> dict:
-    """Figures in ``out_dir`` and the summary numbers of the bag's run."""
+def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
+            coupling_frequencies: tuple[float, float] | None = None) -> dict:  # fmt: skip
+    """Figures in ``out_dir`` and the summary numbers of the bag's run; with
+    ``coupling_frequencies`` (force, motion; Hz) also the §4.5 cross-coupling
+    (:func:`cross_coupling_analysis`)."""
     run = Run(bag)
     s = signals(run, contacts)
     payload = payload or ("dumbbell" if contacts == 2 else "pawn")
@@ -189,7 +193,63 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     out_dir.mkdir(parents=True, exist_ok=True)
     summary["figures"] = [str(p) for p in figures(s, contact, true_normal, measured_normal,
                                                       desired_force, tip, out_dir)]  # fmt: skip
+    if coupling_frequencies is not None and contacts == 2:
+        summary["cross_coupling"] = cross_coupling_analysis(run, s, wam, coupling_frequencies,
+                                                            out_dir)  # fmt: skip
+        summary["figures"].append(summary["cross_coupling"].pop("figure"))
     return summary
+
+
+def motion_window(s: dict) -> NDArray:
+    """Cycles of the contact goal's motion: from the first to the last cycle whose reference
+    q_d moves (the ramps before and after hold still)."""
+    contact = s["contact"] & s["active"]
+    moving = np.zeros(len(contact), dtype=bool)
+    moving[1:] = np.any(np.abs(np.diff(s["q_d"], axis=0)) > 1e-12, axis=1)
+    moving &= contact
+    window = np.zeros(len(contact), dtype=bool)
+    if moving.any():
+        first, last = np.flatnonzero(moving)[[0, -1]]
+        window[first : last + 1] = True
+    return window & contact
+
+
+def cross_coupling_analysis(run: Run, s: dict, wam, frequencies: tuple[float, float],
+                            out_dir: Path) -> dict:  # fmt: skip
+    """§4.5 cross-coupling (:mod:`wam_bringup.coupling`) over the dual-wall motion: joint,
+    rod-centre height ``z`` and twist ``θ`` errors (truth − reference) and the two contact
+    forces' errors (true normal force of each wall − its share of the desired wrench), each
+    at the force frequency f₁_freq and the motion frequency z_freq = θ_freq.
+
+    The walls' normals are the directions of the true contact forces (frictionless)."""
+    from wam_bringup import coupling
+    from wam_sim.scenarios import twist
+
+    window = motion_window(s)
+    t = s["cycle"][window] * PERIOD
+    q, q_d = s["q"][window], s["q_d"][window]
+    height = np.array([wam.frame_position(x)[2] for x in q])
+    height_d = np.array([wam.frame_position(x)[2] for x in q_d])
+    motion = {f"q{j + 1}": q[:, j] - q_d[:, j] for j in range(q.shape[1])}
+    motion["z"] = height - height_d
+    motion["θ"] = np.array([twist(x) for x in q]) - np.array([twist(x) for x in q_d])
+    cycles = s["cycle"][window]
+    true_forces = []
+    for i in range(2):
+        messages = run.get(names.sim_contact_wrench_topic(i))
+        rows = [_wrench(messages[k].wrench)[:3] if k in messages else np.full(3, np.nan)
+                for k in cycles]  # fmt: skip
+        true_forces.append(np.array(rows).reshape(-1, 3))
+    normals = np.array([np.nanmean(f, axis=0) for f in true_forces])
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    desired, *_ = np.linalg.lstsq(normals.T, s["w_d"][window, :3].T, rcond=None)  # 2×N
+    force = {f"f{i + 1}": np.nan_to_num(true_forces[i] @ normals[i]) - desired[i]
+             for i in range(2)}  # fmt: skip
+    table = coupling.cross_coupling(t, motion, force, *frequencies)
+    table["figure"] = str(coupling.coupling_figure(
+        t, motion, force, table, out_dir / "cross_coupling.png",
+        {"motion": "rad; z in m", "force": "N"}))  # fmt: skip
+    return table
 
 
 def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: NDArray,
@@ -278,16 +338,66 @@ def summary_table(summary: dict) -> str:
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
 
 
+def transition_analysis(bag: Path) -> dict:
+    """Peak forces of a free-motion → contact → free-motion run (``--scenario transition``),
+    from the simulator's truth of contact 0: the largest normal contact force before, during
+    and after the contact goal, the impact impulses ``Λ`` (N·s, ``contact_impulse``) and
+    their mean force over one period ``Λ / T`` (what the JR3 sample of that cycle shows),
+    and the largest measured (JR3 node) force."""
+    run = Run(bag)
+    reference = run.get(names.HYBRID_REFERENCE_TOPIC)
+    truth = run.get(names.sim_contact_wrench_topic(0))
+    measured = run.get(names.FT_CONTACT_WRENCH_TOPIC)
+    impulses = run.get(names.sim_contact_impulse_topic(0))
+    goal = sorted(k for k, m in reference.items() if m.active and m.in_contact)
+    first, last = (goal[0], goal[-1]) if goal else (0, -1)
+
+    def peak(messages: dict, cycles) -> float:
+        values = [np.linalg.norm(_wrench(messages[k].wrench)[:3]) for k in cycles if k in messages]
+        return float(max(values, default=0.0))
+
+    cycles = sorted(truth)
+    impulse = [float(np.linalg.norm(_wrench(m.wrench)[:3])) for m in impulses.values()]
+    return {
+        "peak_force_before_contact_goal": peak(truth, [k for k in cycles if k < first]),
+        "peak_force_in_contact_goal": peak(truth, [k for k in cycles if first <= k <= last]),
+        "peak_force_after_contact_goal": peak(truth, [k for k in cycles if k > last]),
+        "impacts": len(impulse),
+        "max_impulse": max(impulse, default=0.0),
+        "max_impulsive_mean_force": max(impulse, default=0.0) / PERIOD,
+        "peak_measured_force": peak(measured, sorted(measured)),
+        "first_impact_time": min(impulses, default=-1) * PERIOD,
+    }
+
+
+def coupling_table(table: dict) -> str:
+    """The §4.5 cross-coupling table: each error's amplitude at both frequencies."""
+    head = (f"  cross-coupling   at f₁_freq {table['force_frequency']:.3g} Hz   "
+            f"at z_freq {table['motion_frequency']:.3g} Hz   coupling ratio")  # fmt: skip
+    rows = [head]
+    for group, unit in (("motion", "rad|m"), ("force", "N")):
+        for name, row in table[group].items():
+            rows.append(
+                f"  {group} {name:<6}  {row['at_force_frequency']:14.3e}   "
+                f"{row['at_motion_frequency']:14.3e} {unit:<5}  {row['coupling']:.3g}"
+            )
+    return "\n".join(rows)
+
+
 def run(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description="Figures and summary of a recorded run")
     parser.add_argument("bag", type=Path, help="rosbag2 directory (MCAP or sqlite3)")
     parser.add_argument("--contacts", type=int, default=1, help="1: plane, 2: walls, 0: free")
     parser.add_argument("--output-dir", type=Path, default=None, help="default: beside the bag")
+    parser.add_argument("--coupling", type=float, nargs=2, metavar=("FORCE_HZ", "MOTION_HZ"),
+                        help="§4.5 cross-coupling at these frequencies (2 contacts)")  # fmt: skip
     args = parser.parse_args(argv)
     out = args.output_dir or args.bag.parent
-    summary = analyse(args.bag, out, args.contacts)
+    summary = analyse(args.bag, out, args.contacts, coupling_frequencies=args.coupling)
     (out / "analysis.json").write_text(json.dumps(summary, indent=2))
     print(summary_table({"analysis": summary}))
+    if "cross_coupling" in summary:
+        print(coupling_table(summary["cross_coupling"]))
 
 
 def main() -> None:

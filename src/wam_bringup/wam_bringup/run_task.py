@@ -16,8 +16,11 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
    rosbag2 bag, ``summary.json``, the figures (:mod:`wam_bringup.analysis`), and prints the
    summary table. Ctrl-C stops the processes too and still analyses what was recorded.
 
-Usage: ``run_task [--scenario plane|sphere|walls] [--duration S] [--law LAW]
-[--timing-mode lockstep|real_time] [--disturbances none|thesis|all] [--output-dir DIR]``.
+Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--duration S]
+[--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
+[--sim-param NAME:=VALUE ...] [--output-dir DIR]``. ``transition`` approaches the plane in
+free motion, regulates force and leaves (the peak contact force is reported);
+``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ import argparse
 import json
 import threading
 import time
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -228,7 +232,8 @@ class MainJob:
             [recorder_launch(recorder_args)], namespace, logs, STARTUP_TIMEOUT, self.say
         )
         recorder = self.processes[0]
-        launches = processes(node_set(values, main_job=True), self.args.layout)
+        nodes = with_overrides(node_set(values, main_job=True), "sim_node", self.args.sim_param)
+        launches = processes(nodes, self.args.layout)
         self.processes += start_processes(launches, namespace, logs, STARTUP_TIMEOUT, self.say)
         deadline = time.monotonic() + STARTUP_TIMEOUT
         while ALL_SUBSCRIBED not in recorder.output():
@@ -258,9 +263,18 @@ class MainJob:
         if not reply.success:
             raise RuntimeError(f"simulator refused the environment: {reply.message}")
         self.say(f"environment: {reply.message}")
-        segment = self.scenario.segment(self.plan, self.args.duration)
-        self.execute(segment, environment)
+        if getattr(self.scenario, "transition", False):
+            self.transition(environment)
+        else:
+            segment = self.scenario.segment(self.plan, self.args.duration)
+            self.execute(segment, environment)
         self.free_move("leave contact", self.scenario.leave(client.wait_for_state(5.0)), 1.0)
+
+    def transition(self, environment: scenarios.Surfaces) -> None:
+        """:class:`scenarios.Transition`: approach in free motion into contact, then the
+        force-regulation goal from the pose the surface stopped the arm at."""
+        self.execute(self.scenario.approach(self.client.wait_for_state(5.0)), None)
+        self.execute(self.scenario.contact(self.client.wait_for_state(5.0)), environment)
 
     def calibrate(self) -> None:
         self.say("JR3 calibration: slow tour of the calibration poses, readings at rest")
@@ -353,9 +367,28 @@ class MainJob:
         bag = self.run_dir / "bag"
         if bag.exists():
             self.say("analysing the bag")
-            self.summary["analysis"] = analysis.analyse(bag, self.run_dir, self.scenario.contacts)
+            self.summary["analysis"] = analysis.analyse(
+                bag, self.run_dir, self.scenario.contacts,
+                coupling_frequencies=getattr(self.scenario, "coupling_frequencies", None),
+            )  # fmt: skip
+            if getattr(self.scenario, "transition", False):
+                self.summary["analysis"]["transition"] = analysis.transition_analysis(bag)
         (self.run_dir / "summary.json").write_text(json.dumps(self.summary, indent=2))
         return self.summary
+
+
+def with_overrides(nodes: list, executable: str, assignments: list[str]) -> list:
+    """``nodes`` with ``NAME:=VALUE`` parameter ``assignments`` added to ``executable``'s
+    overrides (as ``-p NAME:=VALUE`` would set them; read-only ones such as
+    ``model_mismatch.*`` need this, set before the node starts)."""
+    extra = {}
+    for assignment in assignments:
+        name, sep, value = assignment.partition(":=")
+        if not sep or not name:
+            raise SystemExit(f"--sim-param {assignment!r}: use NAME:=VALUE")
+        extra[name] = value
+    return [replace(n, overrides={**n.overrides, **extra}) if n.executable == executable else n
+            for n in nodes]  # fmt: skip
 
 
 def run(argv: list[str]) -> None:
@@ -371,6 +404,9 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
                         help="process layout of config/system.yaml")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
+    parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="sim_node parameter override (repeatable), e.g. "
+                        "model_mismatch.link_mass_scale:=[1.1,1.1,1.2,1.2]")  # fmt: skip
     args = parser.parse_args(argv)
     run_dir = args.output_dir / time.strftime(f"task-{args.scenario}-%Y%m%d-%H%M%S")
     (run_dir / "logs").mkdir(parents=True)
@@ -385,6 +421,8 @@ def run(argv: list[str]) -> None:
     finally:
         summary = job.finish(completed)
         print(analysis.summary_table(summary))
+        if "cross_coupling" in summary.get("analysis", {}):
+            print(analysis.coupling_table(summary["analysis"]["cross_coupling"]))
         job.say(f"done: {run_dir}")
     if not completed:
         raise SystemExit(1)

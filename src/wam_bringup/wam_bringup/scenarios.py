@@ -25,7 +25,9 @@ from numpy.typing import NDArray
 from wam_bringup.task import (
     Segment,
     concatenate,
+    hold_with_wrench,
     min_jerk_segment,
+    normal_wrenches,
     plane_segments,
     ramped,
     walls_segment,
@@ -158,6 +160,11 @@ class Walls:
     z_magnitude, theta_magnitude, motion_frequency = 0.02, 0.05, 1.0
     f1, f2 = (8.0, 3.0, 0.8), 6.0
 
+    @property
+    def coupling_frequencies(self) -> tuple[float, float]:
+        """(f₁_freq, z_freq = θ_freq) in Hz: the §4.5 cross-coupling analysis' frequencies."""
+        return self.f1[2], self.motion_frequency
+
     def environment(self) -> Surfaces:
         env = sim_scenarios.walls_at_spheres(self.start)
         return Surfaces(
@@ -189,4 +196,92 @@ class Walls:
         return lift(self.payload, q, normals.sum(axis=0) / np.linalg.norm(normals.sum(axis=0)))
 
 
-SCENARIOS = {"plane": Plane(), "sphere": Sphere(), "walls": Walls()}
+class StretchedPlane(Plane):
+    """The §4.4 plane task with the arm stretched out (the thesis' Fig. 4.2 situation):
+    shoulder forward, elbow nearly straight, where cond(H) is about 19 against 11 at
+    ``Q_PLANE`` (the two small eigenvalues of H, about 0.075 kg·m², belong to the wrist-like
+    joints 3 and 4 and the large ones, about 1.4 kg·m², to the shoulder)."""
+
+    start = np.array([0.1, 1.45, 0.0, 0.3])
+    swing = (np.array([0.3, 0.05, 0.0, -0.1]), np.array([-0.3, -0.05, 0.0, 0.1]))
+
+    def environment(self) -> Surfaces:
+        env = sim_scenarios.plane_under_tip(self.start)
+        return Surfaces(
+            ContactModel.PLANE,
+            np.array([s.point for s in env.surfaces]),
+            np.array([s.normal for s in env.surfaces]),
+        )
+
+
+class Transition:
+    """Free motion → contact → force regulation → free motion, on the §4.4 plane (the
+    transition the thesis leaves for future work, §4.6).
+
+    Within what ``controller_node`` supports (a contact goal regulates force on a surface it
+    touches; free-motion goals control position only), the transition is three goals:
+
+    1. approach (free motion): from ``height`` above the plane a minimum-jerk joint path to
+       ``depth`` *below* it, timed so that the tip meets the surface at about ``speed``; the
+       rigid surface stops it (a plastic impact of impulse ``Λ ≈ m_eff · speed``) and the
+       joint PD then presses with a force bounded by ``m_eff K_p depth``;
+    2. contact goal at the pose reached: the desired normal force ramps 0 → ``force``
+       (minimum jerk), is regulated for ``regulate_time``, and ramps back to 0, so the
+       contact-loss monitor never sees a wanted force without contact;
+    3. leave (free motion): the tip rises ``LIFT`` along the normal.
+
+    The impact is bounded by the approach speed, not by a force loop acting on free space:
+    the peak force (the simulator's truth and impulses) is reported by
+    :func:`wam_bringup.analysis.transition_analysis`.
+    """
+
+    payload, contacts, transition = "pawn", 1, True
+    surface_pose = sim_scenarios.Q_PLANE  # the plane passes through the tip here
+    height, depth, speed = 0.02, 0.003, 0.01  # m above, m below, m/s at the surface
+    force, ramp_time, regulate_time = 5.0, 0.5, 1.0  # N, s, s
+
+    def environment(self) -> Surfaces:
+        env = sim_scenarios.plane_under_tip(self.surface_pose)
+        return Surfaces(
+            ContactModel.PLANE,
+            np.array([s.point for s in env.surfaces]),
+            np.array([s.normal for s in env.surfaces]),
+        )
+
+    @property
+    def normal(self) -> NDArray:
+        return self.environment().normals[0]
+
+    @property
+    def start(self) -> NDArray:
+        return lift(self.payload, self.surface_pose, self.normal, self.height)
+
+    def approach(self, q: NDArray) -> Segment:
+        """Free motion from ``q`` (above the plane) to ``depth`` below it; the minimum-jerk
+        profile runs at 0.88 × its mean speed where the tip crosses the surface."""
+        target = lift(self.payload, self.surface_pose, self.normal, -self.depth)
+        duration = 0.88 * (self.height + self.depth) / self.speed
+        return min_jerk_segment("approach to contact", q, target, duration, dwell=0.3)
+
+    def contact(self, q: NDArray) -> Segment:
+        """The contact goal at the pose ``q`` reached: ramp up, regulate, ramp down."""
+        wrench = normal_wrenches(self.normal, np.array([self.force]))[0]
+        zero = np.zeros(6)
+        parts = [
+            hold_with_wrench("ramp up", q, zero, wrench, self.ramp_time),
+            hold_with_wrench("regulate", q, wrench, wrench, self.regulate_time),
+            hold_with_wrench("ramp down", q, wrench, zero, self.ramp_time),
+        ]
+        return concatenate("force regulation", parts)
+
+    def leave(self, q: NDArray) -> NDArray:
+        return lift(self.payload, q, self.normal)
+
+
+SCENARIOS = {
+    "plane": Plane(),
+    "plane_stretched": StretchedPlane(),
+    "sphere": Sphere(),
+    "walls": Walls(),
+    "transition": Transition(),
+}
