@@ -141,8 +141,13 @@ class ProcessLaunch:
         return args
 
     def overrides(self) -> dict[str, Any]:
-        """The nodes' overrides as a parameter-file document keyed by node name."""
-        return {n.executable: {"ros__parameters": n.overrides} for n in self.nodes if n.overrides}
+        """The nodes' overrides as a parameter-file document keyed ``/**/<node name>``, so
+        that they apply in any namespace (a bare node name matches the root namespace only)."""
+        return {
+            f"/**/{n.executable}": {"ros__parameters": n.overrides}
+            for n in self.nodes
+            if n.overrides
+        }
 
     def write_overrides(self, directory: Path) -> Path:
         path = Path(directory) / f"{self.name}.overrides.yaml"
