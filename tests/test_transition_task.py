@@ -27,10 +27,11 @@ def test_transition_keeps_force_bounded(run_executable, tmp_path: Path):
     scenario = SCENARIOS["transition"]
     transition = summary["analysis"]["transition"]
     assert transition["impacts"] >= 1  # contact was made by an impact, in free motion
-    # the impulse of about 1 cm/s into a few kg of effective mass: far below 1 N·s
-    assert 0.0 < transition["max_impulse"] < 0.1
+    # the impulse of about 1 cm/s into about 1 kg of effective mass (measured 0.0115 N·s)
+    assert 0.0 < transition["max_impulse"] < 0.05
     assert transition["peak_force_before_contact_goal"] < scenario.force
-    assert scenario.force < transition["peak_force_in_contact_goal"] < 1.5 * scenario.force
+    # measured 5.03 N for 5 N desired (lockstep, no disturbances): regulated, no spike
+    assert 0.9 * scenario.force < transition["peak_force_in_contact_goal"] < 1.5 * scenario.force
     assert transition["peak_force_after_contact_goal"] < scenario.force
     analysis = summary["analysis"]
     assert analysis["rms_force_error"] < 0.1 * analysis["mean_desired_force"]

@@ -329,8 +329,11 @@ class ControllerNode(Node):
         if s.saturated:
             message += f"; torque saturated in {s.saturated} cycles"
         self.status[f"goals_{status}"] += 1
-        log = self.get_logger().info if status == "succeeded" else self.get_logger().warning
-        log(f"goal {status}: {message}")
+        # one call site per severity: rclpy refuses a call site whose severity changes
+        if status == "succeeded":
+            self.get_logger().info(f"goal {status}: {message}")
+        else:
+            self.get_logger().warning(f"goal {status}: {message}")
         active.done.set_result((status, self._result(status == "succeeded", message)))
 
     def _validated(self, request: Any):
