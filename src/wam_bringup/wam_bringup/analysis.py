@@ -196,7 +196,8 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
     if coupling_frequencies is not None and contacts == 2:
         summary["cross_coupling"] = cross_coupling_analysis(run, s, wam, coupling_frequencies,
                                                             out_dir)  # fmt: skip
-        summary["figures"].append(summary["cross_coupling"].pop("figure"))
+        figure = summary["cross_coupling"].pop("figure")
+        summary["figures"] += [figure] if figure else []
     return summary
 
 
@@ -226,6 +227,9 @@ def cross_coupling_analysis(run: Run, s: dict, wam, frequencies: tuple[float, fl
     from wam_sim.scenarios import twist
 
     window = motion_window(s)
+    if window.sum() < 2:
+        return {"samples": int(window.sum()), "figure": None,
+                "message": "no contact motion recorded: nothing to analyse"}  # fmt: skip
     t = s["cycle"][window] * PERIOD
     q, q_d = s["q"][window], s["q_d"][window]
     height = np.array([wam.frame_position(x)[2] for x in q])
@@ -372,6 +376,8 @@ def transition_analysis(bag: Path) -> dict:
 
 def coupling_table(table: dict) -> str:
     """The §4.5 cross-coupling table: each error's amplitude at both frequencies."""
+    if "message" in table:
+        return f"  cross-coupling: {table['message']}"
     head = (f"  cross-coupling   at f₁_freq {table['force_frequency']:.3g} Hz   "
             f"at z_freq {table['motion_frequency']:.3g} Hz   coupling ratio")  # fmt: skip
     rows = [head]
