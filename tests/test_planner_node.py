@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Duration
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_description.model import shared_model
 from wam_description.names import BASE_FRAME, JOINT_NAMES, PLAN_TRAJECTORY_SERVICE
@@ -55,7 +57,24 @@ def bad_requests() -> list[tuple[str, PlanConstrainedTrajectory.Request, str]]:
         ("too many samples", request(sample_period=1e-9), "more than max_samples"),
         ("too many partitions", request(time_partitions=5000), "time_partitions: 5000 outside"),
         ("one partition", request(time_partitions=1), "time_partitions: 1 outside"),
+        ("one-point warm start", request(initial_trajectory=warm_start([0.0], [q])),
+         "initial_trajectory: 1 times"),
+        ("warm start too short", request(initial_trajectory=warm_start([0.0, 1.0], [q, q])),
+         "initial_trajectory: last time 1 s, expected the duration 2.0 s"),
     ]  # fmt: skip
+
+
+def warm_start(times, positions) -> JointTrajectory:
+    return JointTrajectory(
+        joint_names=list(JOINT_NAMES),
+        points=[
+            JointTrajectoryPoint(
+                time_from_start=Duration(sec=int(t), nanosec=round((t - int(t)) * 1e9)),
+                positions=list(map(float, q)),
+            )
+            for t, q in zip(times, positions, strict=True)
+        ],
+    )
 
 
 def check_example_2_3(reply) -> None:
@@ -85,6 +104,10 @@ def check_example_2_3(reply) -> None:
     knots = np.array([p.positions for p in reply.knots.points])
     assert knots.shape == (example_2_3.PARTITIONS + 1, 4)
     assert reply.iterations > 0 and reply.solve_time > 0.0 and math.isfinite(reply.cost)
+    # the actual duration and time-scale factor as fields (issue 10), the stage empty
+    assert reply.time_scale > 1.0 and reply.duration == pytest.approx(t[-1], abs=1e-9)
+    assert reply.duration == pytest.approx(reply.time_scale * example_2_3.DURATION, rel=1e-12)
+    assert reply.failed_stage == "" and reply.best_residual <= 1e-8
 
 
 @pytest.fixture
@@ -96,11 +119,19 @@ def test_example_2_3_and_bad_requests(planner_node, service_caller):
     def call(r):
         return service_caller(PlanConstrainedTrajectory, PLAN_TRAJECTORY_SERVICE, r, TIMEOUT)
 
-    check_example_2_3(call(request()))
+    reply = call(request())
+    check_example_2_3(reply)
+    # warm start from the reply's own knots (at the requested pace): Newton at n = 64 from
+    # the optimum needs fewer iterations (only the barrier stages) and returns the same cost
+    knot_times = [seconds(p.time_from_start) / reply.time_scale for p in reply.knots.points]
+    knots = [p.positions for p in reply.knots.points]
+    warm = call(request(initial_trajectory=warm_start(knot_times, knots)))
+    check_example_2_3(warm)
+    assert warm.iterations < reply.iterations and warm.cost == pytest.approx(reply.cost, rel=1e-9)
     cases = bad_requests()
     for label, bad, expected in cases:
         reply = call(bad)
-        assert not reply.success, label
+        assert not reply.success and reply.failed_stage == "request", label
         assert expected in reply.message, f"{label}: {reply.message}"
     reply = call(request(constraint="none", constraint_parameters=[], time_partitions=16))
     assert reply.success, f"node keeps serving after rejections: {reply.message}"
@@ -109,11 +140,16 @@ def test_example_2_3_and_bad_requests(planner_node, service_caller):
 
 
 def test_no_convergence_is_reported(start_node, service_caller):
-    start_node("wam_planner", "planner_node", "--ros-args", "-p", "newton_max_iterations:=1")
+    start_node(
+        "wam_planner", "planner_node", "--ros-args", "-p", "newton_max_iterations:=1",
+        "-p", "newton_direct_max_iterations:=1",
+    )  # fmt: skip
     reply = service_caller(PlanConstrainedTrajectory, PLAN_TRAJECTORY_SERVICE, request(), TIMEOUT)
-    assert not reply.success
-    assert "planning failed: no convergence within 1 Newton iterations" in reply.message
-    assert "residual ‖∇J̃′‖ = " in reply.message
+    assert not reply.success and reply.failed_stage == "newton"
+    assert "planning failed at newton: " in reply.message
+    assert "no convergence within 1 Newton iterations" in reply.message
+    assert 0.0 < reply.best_residual < math.inf
+    assert f"best residual ‖∇J̃′‖ = {reply.best_residual:.3e}" in reply.message
 
 
 def test_bad_parameters_stop_the_node_with_one_line(start_node):
@@ -127,8 +163,10 @@ def test_bad_parameters_stop_the_node_with_one_line(start_node):
 
 
 def test_live_parameters_take_effect_or_are_refused(planner_node, service_caller, parameters):
-    (result,) = parameters.set("planner_node", newton_max_iterations=1)
-    assert result.successful, result.reason
+    results = parameters.set(
+        "planner_node", newton_max_iterations=1, newton_direct_max_iterations=1
+    )
+    assert all(result.successful for result in results), results
     reply = service_caller(PlanConstrainedTrajectory, PLAN_TRAJECTORY_SERVICE, request(), TIMEOUT)
     assert "no convergence within 1 Newton iterations" in reply.message
     (result,) = parameters.set("planner_node", default_time_partitions=2048)
