@@ -130,15 +130,16 @@ def start(start_node, client: Client, path, *args: str):
     node = start_node(
         "wam_drivers", "jr3_node", "--ros-args", "-p", f"calibration_file:={path}", *args
     )
-    spin_until(client.node, lambda: client.raw_pub.get_subscription_count() > 0, what="start")
-    end = time.monotonic() + 20
+    # generous limits: a loaded machine (the whole suite, other users) starts nodes slowly
+    spin_until(client.node, lambda: client.raw_pub.get_subscription_count() > 0, 90.0, "start")
+    end = time.monotonic() + 60
     q = CALIBRATION_POSES[0]
     while not client.contact and time.monotonic() < end:  # until discovery is complete
         client.k += 1
         client.send_raw(client.k, np.zeros(6))
         client.send_state(client.k, q)
         rclpy.spin_once(client.node, timeout_sec=0.05)
-    assert client.contact, "no output within 20 s"
+    assert client.contact, "no output within 60 s"
     return node
 
 
@@ -160,7 +161,7 @@ def test_compensation_with_the_default_payload_leaves_the_bias(start_node, clien
 
 def calibrate(client: Client, poses, per_pose: int, min_samples: int, timeout: float):
     cli = client.node.create_client(CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE)
-    assert cli.wait_for_service(timeout_sec=20.0)
+    assert cli.wait_for_service(timeout_sec=60.0)
     future = cli.call_async(CalibrateForceSensor.Request(min_samples=min_samples, timeout=timeout))
     sensor = Sensor(noise=True)
     time.sleep(0.2)  # the request reaches the node before the readings
@@ -213,7 +214,7 @@ def test_calibration_without_readings_at_rest_or_with_a_bad_request_fails(
     path = tmp_path / "jr3.yaml"
     start(start_node, client, path)
     cli = client.node.create_client(CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE)
-    assert cli.wait_for_service(timeout_sec=20.0)
+    assert cli.wait_for_service(timeout_sec=60.0)
     for request, match in (
         (CalibrateForceSensor.Request(timeout=float("nan")), "finite"),
         (CalibrateForceSensor.Request(timeout=-1.0), "finite"),

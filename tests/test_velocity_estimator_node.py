@@ -85,14 +85,15 @@ class Client:
 def client(start_node, ros_node) -> Client:
     start_node("wam_drivers", "velocity_estimator_node")
     c = Client(ros_node)
-    spin_until(ros_node, lambda: c.pub.get_subscription_count() > 0, what="the node")
+    # generous limits: a loaded machine (the whole suite, other users) starts nodes slowly
+    spin_until(ros_node, lambda: c.pub.get_subscription_count() > 0, 90.0, "the node")
     # samples may be lost before discovery completes: send new ones until one is answered
-    end = time.monotonic() + 20
+    end = time.monotonic() + 60
     while not c.out and time.monotonic() < end:
         c.k += 1
         c.send(c.k, measured(c.k))
         rclpy.spin_once(ros_node, timeout_sec=0.05)
-    assert c.out, "no estimate within 20 s"
+    assert c.out, "no estimate within 60 s"
     spin_until(ros_node, lambda: c.k in c.out, what="the last warm-up sample")
     return c
 
