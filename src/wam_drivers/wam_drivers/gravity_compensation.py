@@ -64,8 +64,11 @@ class PayloadCalibration:
 
 
 def gravity_wrench(gravity_sensor: NDArray, mass: float, mass_com: NDArray) -> NDArray:
-    """Eq. C.3.1: the payload's weight ``[m g_s; (m CoM) × g_s]`` in sensor axes."""
-    return np.concatenate([mass * gravity_sensor, np.cross(mass_com, gravity_sensor)])
+    """Eq. C.3.1: the payload's weight ``[m g_s; (m CoM) × g_s]`` in sensor axes (arrays)."""
+    (cx, cy, cz), (gx, gy, gz) = mass_com.tolist(), gravity_sensor.tolist()  # × written out:
+    return np.array(  # np.cross costs ~35 us on 3-vectors, this ~2 us (1 kHz path)
+        [mass * gx, mass * gy, mass * gz, cy * gz - cz * gy, cz * gx - cx * gz, cx * gy - cy * gx]
+    )
 
 
 class ForceCompensator:
