@@ -2,7 +2,7 @@
 
 * ``plane`` (default, §4.4, Figs. 4.6–4.9): the pawn's tip on a horizontal plane through its
   position at the simulator's start pose. ``planner_node`` plans two pieces under the plane
-  constraint — out to one side and back across to the other — so the tip draws an S while
+  constraint — out to the left, then across to the right — so the tip draws an S while
   the body (joint 1) swings; the normal force fluctuates as ``5 + 2 sin(2π·1 Hz t)`` N.
 * ``sphere`` (Example 2.3, Figs. 2.10–2.12): the tip on the example's sphere, planned by
   ``planner_node``; the simulator has no sphere to touch, so it is executed in free motion.
@@ -43,6 +43,10 @@ WEIGHTS = {  # Example 2.3's weights (α, β, γ and the alignment weight of Eq.
     "joint_speed_weight": 2.5e-4,
     "joint_acceleration_weight": 5e-7,
 }
+# The plane task weighs joint accelerations more (γ = 1e-2): with Example 2.3's γ = 5e-7 the
+# optimum starts and stops with ~200 rad/s² for a few ms, which the motors cannot follow in
+# contact (torque saturation, force spikes); γ = 1e-2 keeps |q̈| below ~5 rad/s².
+PLANE_WEIGHTS = WEIGHTS | {"joint_acceleration_weight": 1e-2}
 LIFT = 0.03  # m: leaving contact, the tip rises this far along the normal
 Planner = Callable[[PlanConstrainedTrajectory.Request], PlanConstrainedTrajectory.Response]
 
@@ -68,7 +72,8 @@ def plan_arrays(reply: PlanConstrainedTrajectory.Response):
 
 
 def plan_request(start: NDArray, goal: NDArray, duration: float, constraint: str,
-                 parameters: list[float]) -> PlanConstrainedTrajectory.Request:  # fmt: skip
+                 parameters: list[float], weights: dict[str, float] = WEIGHTS,
+                 ) -> PlanConstrainedTrajectory.Request:  # fmt: skip
     request = PlanConstrainedTrajectory.Request(
         start_positions=list(map(float, start)),
         goal_positions=list(map(float, goal)),
@@ -77,7 +82,7 @@ def plan_request(start: NDArray, goal: NDArray, duration: float, constraint: str
         constraint_parameters=parameters,
         enforce_joint_limits=True,
         project_endpoints=True,
-        **WEIGHTS,
+        **weights,
     )
     return request
 
@@ -98,7 +103,8 @@ def lift(payload: str, q: NDArray, normal: NDArray, height: float = LIFT) -> NDA
 class Plane:
     payload, contacts = "pawn", 1
     start = sim_scenarios.Q_PLANE
-    swing = (np.array([0.35, 0.12, 0.0, -0.25]), np.array([-0.35, -0.12, 0.0, 0.25]))
+    # waypoints relative to the start: out to the robot's left, then across to its right
+    waypoints = (np.array([0.3, 0.1, 0.0, -0.2]), np.array([-0.3, 0.1, 0.0, -0.2]))
     mean_force, force_amplitude, force_frequency, ramp_time = 5.0, 2.0, 1.0, 0.5
 
     def environment(self) -> Surfaces:
@@ -114,9 +120,11 @@ class Plane:
         normal, point = surfaces.normals[0], surfaces.points[0]
         parameters = [*normal.tolist(), float(normal @ point)]
         pieces, q = [], self.start
-        for offset in self.swing:
-            reply = plan(plan_request(q, q + offset, duration / 2, "plane", parameters))
-            pieces.append(plan_arrays(reply))
+        for offset in self.waypoints:
+            request = plan_request(
+                q, self.start + offset, duration / 2, "plane", parameters, PLANE_WEIGHTS
+            )
+            pieces.append(plan_arrays(plan(request)))
             q = pieces[-1][1][-1]
         return plane_segments(
             pieces,
