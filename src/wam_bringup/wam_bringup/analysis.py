@@ -192,6 +192,22 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     return summary
 
 
+def _per_joint(plt, t: NDArray, pairs: list[tuple[NDArray, str, str]], unit: str,
+               title: str, path: Path) -> Path:  # fmt: skip
+    """One subplot per joint, each with the (values, style, label) of ``pairs``."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for j, ax in enumerate(axes):
+        for values, style, label in pairs:
+            ax.plot(t, values[:, j], style, label=label)
+        ax.set_ylabel(f"joint {j + 1} ({unit})")
+        ax.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("sim time (s)")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path
+
+
 def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: NDArray,
             desired_force: NDArray, tip: NDArray, out_dir: Path) -> list[Path]:  # fmt: skip
     """Planned vs executed joints, tip path, contact force, velocity estimate (PNG)."""
@@ -201,18 +217,10 @@ def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: ND
     import matplotlib.pyplot as plt
 
     t = s["cycle"] * PERIOD
-    paths = []
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    for j, ax in enumerate(axes):
-        ax.plot(t, s["q_d"][:, j], "b", label="desired (controller reference)")
-        ax.plot(t, s["q"][:, j], "r--", label="actual (simulator truth)")
-        ax.set_ylabel(f"q{j + 1} (rad)")
-        ax.grid(True)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("sim time (s)")
-    fig.suptitle("Joints: desired vs actual (cf. thesis Figs. 4.7-4.8)")
-    paths.append(out_dir / "joints.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    joints = [(s["q_d"], "b", "desired (controller reference)"),
+              (s["q"], "r--", "actual (simulator truth)")]  # fmt: skip
+    paths = [_per_joint(plt, t, joints, "rad", "Joints: desired vs actual (cf. thesis Figs. "
+                        "4.7-4.8)", out_dir / "joints.png")]  # fmt: skip
 
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(t[contact], desired_force[contact], "b", label="desired")
@@ -235,17 +243,9 @@ def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: ND
     paths.append(out_dir / "tip_path.png")
     fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
-    for j, ax in enumerate(axes):
-        ax.plot(t, s["v"][:, j], "k", label="true")
-        ax.plot(t, s["v_est"][:, j], "m--", label="estimated")
-        ax.set_ylabel(f"q̇{j + 1} (rad/s)")
-        ax.grid(True)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("sim time (s)")
-    fig.suptitle("Joint velocity: estimate vs ground truth")
-    paths.append(out_dir / "velocity_estimate.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    velocities = [(s["v"], "k", "true"), (s["v_est"], "m--", "estimated")]
+    paths.append(_per_joint(plt, t, velocities, "rad/s", "Joint velocity: estimate vs ground "
+                            "truth", out_dir / "velocity_estimate.png"))  # fmt: skip
     plt.close("all")
     return paths
 

@@ -60,6 +60,15 @@ class Surfaces:
     normals: NDArray
 
 
+def surfaces_of(kind: int, environment) -> Surfaces:
+    """The :class:`Surfaces` of a simulator environment (``wam_sim.contact.Environment``)."""
+    return Surfaces(
+        kind,
+        np.array([s.point for s in environment.surfaces]),
+        np.array([s.normal for s in environment.surfaces]),
+    )
+
+
 def plan_arrays(reply: PlanConstrainedTrajectory.Response):
     """(times, q, q̇, q̈) of a planner reply."""
     points = reply.trajectory.points
@@ -108,12 +117,7 @@ class Plane:
     mean_force, force_amplitude, force_frequency, ramp_time = 5.0, 2.0, 1.0, 0.5
 
     def environment(self) -> Surfaces:
-        env = sim_scenarios.plane_under_tip(self.start)
-        return Surfaces(
-            ContactModel.PLANE,
-            np.array([s.point for s in env.surfaces]),
-            np.array([s.normal for s in env.surfaces]),
-        )
+        return surfaces_of(ContactModel.PLANE, sim_scenarios.plane_under_tip(self.start))
 
     def segment(self, plan: Planner, duration: float) -> Segment:
         surfaces = self.environment()
@@ -167,12 +171,7 @@ class Walls:
     f1, f2 = (8.0, 3.0, 0.8), 6.0
 
     def environment(self) -> Surfaces:
-        env = sim_scenarios.walls_at_spheres(self.start)
-        return Surfaces(
-            ContactModel.DUAL_WALLS,
-            np.array([s.point for s in env.surfaces]),
-            np.array([s.normal for s in env.surfaces]),
-        )
+        return surfaces_of(ContactModel.DUAL_WALLS, sim_scenarios.walls_at_spheres(self.start))
 
     def segment(self, plan: Planner, duration: float) -> Segment:
         env = sim_scenarios.walls_at_spheres(self.start)
