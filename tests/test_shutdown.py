@@ -36,6 +36,13 @@ ROS_ARGUMENTS = {
     ("wam_sim", "sim_node"): [(), ("-p", "timing_mode:=real_time")],
     ("wam_bringup", "bag_recorder"): [("-p", "output:={tmp}/bag", "-p", "topics:=[/clock]")],
 }
+# Arguments of examples and tools besides --output-dir ({tmp}: the scratch directory).
+SCRIPT_ARGUMENTS = {("wam_bringup", "analyze_run"): ("{tmp}/bag",)}
+# Executables that are nodes but not named *_node, with the arguments they need.
+NODE_ARGUMENTS = {
+    ("wam_bringup", "node_container"): ("--nodes", "wam_interp.interp_node:InterpNode"),
+    ("wam_bringup", "bag_recorder"): (),
+}
 
 
 def installed_executables() -> list[tuple[str, str, tuple[str, ...]]]:
@@ -49,6 +56,20 @@ def installed_executables() -> list[tuple[str, str, tuple[str, ...]]]:
         for package, executable in found
         for ros_args in ROS_ARGUMENTS.get((package, executable), [()])
     ]
+
+
+def write_small_bag(path: Path) -> None:
+    """A bag of a few /clock messages, for the analysis tool to read."""
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    from wam_bringup.bag import BagWriter
+
+    bag = BagWriter(path)
+    bag.add_topic("/clock", "rosgraph_msgs/msg/Clock")
+    for k in range(3):
+        bag.write("/clock", k, serialize_message(Clock()))
+    bag.close()
 
 
 def wait_until_up(process, is_node: bool) -> None:
@@ -68,8 +89,14 @@ def wait_until_up(process, is_node: bool) -> None:
 def test_sigint_stops_cleanly(
     start_node, tmp_path: Path, package: str, executable: str, ros_args: tuple[str, ...]
 ):
-    is_node = executable.endswith("_node")
-    args = () if is_node else ("--output-dir", str(tmp_path / "out"))
+    is_node = executable.endswith("_node") or (package, executable) in NODE_ARGUMENTS
+    if is_node:
+        args = NODE_ARGUMENTS.get((package, executable), ())
+    else:
+        extra = SCRIPT_ARGUMENTS.get((package, executable), ())
+        args = ("--output-dir", str(tmp_path / "out"), *(a.format(tmp=tmp_path) for a in extra))
+    if executable == "analyze_run":
+        write_small_bag(tmp_path / "bag")
     if ros_args:
         args = (*args, "--ros-args", *(a.format(tmp=tmp_path) for a in ros_args))
     process = start_node(package, executable, *args)

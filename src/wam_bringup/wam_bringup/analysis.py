@@ -147,6 +147,9 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     """Figures in ``out_dir`` and the summary numbers of the bag's run."""
     run = Run(bag)
     s = signals(run, contacts)
+    if not len(s["cycle"]):
+        truth = run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC)
+        return {"cycles": len(truth), "note": "no cycle has both the truth and a reference"}
     payload = payload or ("dumbbell" if contacts == 2 else "pawn")
     wam = shared_model(payload)
     contact = s["contact"] & s["active"]
@@ -285,6 +288,7 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--output-dir", type=Path, default=None, help="default: beside the bag")
     args = parser.parse_args(argv)
     out = args.output_dir or args.bag.parent
+    out.mkdir(parents=True, exist_ok=True)
     summary = analyse(args.bag, out, args.contacts)
     (out / "analysis.json").write_text(json.dumps(summary, indent=2))
     print(summary_table({"analysis": summary}))

@@ -351,9 +351,15 @@ class MainJob:
         self.summary["completed"] = completed
         self.summary["wall_time"] = time.monotonic() - self.started
         bag = self.run_dir / "bag"
-        if bag.exists():
+        if (bag / "metadata.yaml").exists():
             self.say("analysing the bag")
-            self.summary["analysis"] = analysis.analyse(bag, self.run_dir, self.scenario.contacts)
+            try:
+                self.summary["analysis"] = analysis.analyse(
+                    bag, self.run_dir, self.scenario.contacts, self.scenario.payload
+                )
+            except Exception as err:  # a partial bag (interrupted run) must still leave a summary
+                self.say(f"analysis failed: {err!r}")
+                self.summary["analysis"] = {"note": f"analysis failed: {err}"}
         (self.run_dir / "summary.json").write_text(json.dumps(self.summary, indent=2))
         return self.summary
 
