@@ -30,6 +30,7 @@ from wam_description import names
 from wam_description.model import shared_model
 
 PERIOD = 1e-3  # s
+PRESSING = 1.0  # N: desired normal forces from which on the contact must hold
 
 
 def recorded_topics(contacts: int) -> list[str]:
@@ -163,6 +164,7 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     )  # fmt: skip
     true_normal = np.einsum("ij,ij->i", s["w_true"][:, :3], direction)
     measured_normal = np.einsum("ij,ij->i", s["w_measured"][:, :3], direction)
+    pressing = contact & (desired_force >= PRESSING)
     tip = np.array([wam.frame_position(q) for q in s["q"][contact]]).reshape(-1, 3)
     commands = run.get(names.JOINT_TORQUE_COMMAND_TOPIC)
     truth_cycles = sorted(run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC))
@@ -184,7 +186,8 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
         "max_force_error": float(np.max(np.abs((true_normal - desired_force)[contact])))
         if contact.any() else 0.0,
         "mean_desired_force": float(np.mean(desired_force[contact])) if contact.any() else 0.0,
-        "min_true_normal_force": float(np.min(true_normal[contact])) if contact.any() else 0.0,
+        # while pressing (desired >= PRESSING): > 0 means the contact held at every cycle
+        "min_true_normal_force": float(np.min(true_normal[pressing])) if pressing.any() else 0.0,
         "rms_measured_force_error": _rms((measured_normal - desired_force)[contact]),
         "rms_velocity_estimate_error": _rms(np.nan_to_num(s["v_est"] - s["v"])[active]),
         "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) else 0.0,
