@@ -23,6 +23,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
@@ -31,6 +32,22 @@ from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
 SPIN_TIMEOUT = 0.1  # s: how soon a stop request is noticed
+
+# QoS of the 1 kHz loop's topics, the same for every node. Published: RELIABLE, KEEP_LAST 100,
+# so a RELIABLE reader that falls behind by up to 100 ms loses nothing (ros2 bag record adapts
+# to RELIABLE and records every message; best-effort depth-1 readers always get the newest).
+LOOP_PUBLISHED = QoSProfile(
+    depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def loop_received(depth: int = 1) -> QoSProfile:
+    """QoS of a loop subscription: BEST_EFFORT (matches any publisher), newest ``depth``."""
+    return QoSProfile(
+        depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+    )
+
+
 # Interfaces every rclpy node has; log_interfaces leaves them out.
 _STANDARD_TOPICS = ("/rosout", "/parameter_events")
 _PARAMETER_SERVICES = (

@@ -46,13 +46,14 @@ import numpy as np
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
+    LOOP_PUBLISHED,
     log_interfaces,
+    loop_received,
     publish_rejections_periodically,
     run_node,
     seconds,
@@ -70,12 +71,8 @@ from wam_interfaces.srv import CalibrateForceSensor
 
 NODE_NAME = "jr3_node"
 PACKAGE = "wam_drivers"
-PUBLISHED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
-)
-RECEIVED = QoSProfile(
-    depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
-)
+PUBLISHED = LOOP_PUBLISHED
+RECEIVED = loop_received(10)
 EXCITATION_CHECK_EVERY = 100  # samples between excitation checks once min_samples are in
 IDLE_SLEEP = 2e-4  # s between polls of the subscriptions while calibrating
 PARAMETERS = {

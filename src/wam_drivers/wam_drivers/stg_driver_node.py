@@ -42,14 +42,15 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool, Trigger
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
+    LOOP_PUBLISHED,
     log_interfaces,
+    loop_received,
     publish_rejections_periodically,
     run_node,
 )
@@ -121,12 +122,8 @@ PARAMETERS: dict[str, Spec] = {
     ),
 }
 
-PUBLISHED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
-)
-RECEIVED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
-)
+PUBLISHED = LOOP_PUBLISHED
+RECEIVED = loop_received()
 LEVELS = {
     OutputState.ENABLED: DiagnosticStatus.OK,
     OutputState.DISABLED: DiagnosticStatus.OK,

@@ -20,12 +20,13 @@ from typing import Any
 
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.node_support import (
+    LOOP_PUBLISHED,
     log_interfaces,
+    loop_received,
     publish_rejections_periodically,
     run_node,
     seconds,
@@ -44,12 +45,8 @@ from wam_drivers.velocity_estimation import (
 
 NODE_NAME = "velocity_estimator_node"
 PACKAGE = "wam_drivers"
-PUBLISHED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
-)
-RECEIVED = QoSProfile(
-    depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
-)
+PUBLISHED = LOOP_PUBLISHED
+RECEIVED = loop_received(10)
 PARAMETERS = {
     "estimator": Spec(
         "kalman_cv: Eqs. C.2.1-C.2.2 (white acceleration); kalman_ca: constant acceleration "
