@@ -64,7 +64,7 @@ class LiftSettings:
     min_step: float = 1e-7  # s
     max_correction: float = 0.02  # rad, largest corrector move from the prediction
     fine_correction: float = 1e-3  # rad, same for the samples from the coarse prediction
-    max_steps: int = 20  # continuation steps allowed per requested time (refused ones count)
+    max_steps: int = 5  # continuation steps allowed per requested time (refused ones count)
 
 
 class LiftedPath(NamedTuple):
