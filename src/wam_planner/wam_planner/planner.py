@@ -118,7 +118,7 @@ class PlannerSettings:
     direct_iterations: int = 300  # budget of the Newton solves at the final n (no A2.2)
     limit_refinement_rounds: int = 3
     max_partitions: int = 1024  # A2.2 doubles n up to this when A2.3 fails on too few knots
-    interpolation_refinements: int = 2  # at most this many doublings of n for A2.3
+    interpolation_refinements: int = 1  # at most this many doublings of n for A2.3
     limit_refinement_margin: float = 1e-3  # rad, beyond a sample's excess
     lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
     usability: Tolerances = field(default_factory=Tolerances)
