@@ -6,6 +6,11 @@ frame ``wam_base``: the wrench the surface exerts on the probe, moment about the
 Publishes ``wam/joint_torque_command`` (``JointTorqueCommand``, ``cycle`` = k of the state it
 was computed from): exactly one command per arriving state (event-driven, so it runs in
 lockstep with the simulator and in real time with the driver), never from a timer.
+With each command it publishes ``wam/hybrid_control/reference`` (``HybridReference``: the
+q_d, q̇_d, q̈_d and desired wrench that command tracked, same stamp and cycle), so any
+recording shows desired against actual. A state
+of the cycle already answered (a resend) gets the same command again; an older one is rejected
+while a goal runs (with no goal, time going back is taken as a restarted source).
 
 Action ``wam/execute_hybrid_trajectory`` (``ExecuteHybridTrajectory``): a goal is validated
 (``wam_hybrid_control.execution``: lengths, finite values, increasing times, limits, first
@@ -61,7 +66,7 @@ from wam_hybrid_control.execution import (
 )
 from wam_hybrid_control.hybrid_law import Gains
 from wam_interfaces.action import ExecuteHybridTrajectory
-from wam_interfaces.msg import JointTorqueCommand
+from wam_interfaces.msg import HybridReference, JointTorqueCommand
 
 PACKAGE = "wam_hybrid_control"
 NODE_NAME = "controller_node"
@@ -164,12 +169,17 @@ class ControllerNode(Node):
         self.period = float(p["control_period"])
         self.q = self.v = self.wrench = None
         self.state_cycle = self.wrench_cycle = None
-        self.state_wall = 0.0
+        self.state_wall = self.goal_wall = 0.0
         self.active: ActiveGoal | None = None
         self.status = {"commands": 0, "goals_succeeded": 0, "goals_aborted": 0, "goals_canceled": 0}
         self.command = JointTorqueCommand()
         self.pub = self.create_publisher(
             JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
+        )
+        self.reference = HybridReference()
+        self.reference.header.frame_id = names.BASE_FRAME
+        self.reference_pub = self.create_publisher(
+            HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
         )
         self.create_subscription(
             JointState, names.JOINT_STATES_ESTIMATED_TOPIC, self.on_state, RECEIVED
@@ -245,6 +255,19 @@ class ControllerNode(Node):
             self.reject("joint_state", err)
             return
         t, cycle = self._cycle(msg.header.stamp)
+        if self.state_cycle is not None and cycle <= self.state_cycle:
+            if cycle == self.state_cycle:  # a resend: our command may have been lost
+                self.pub.publish(self.command)
+                return
+            if self.active is not None:
+                self.reject(
+                    "joint_state",
+                    InputError(
+                        f"cycle {cycle} is older than cycle {self.state_cycle} (out of order)"
+                    ),
+                )
+                return
+            self.get_logger().info(f"state time went back to cycle {cycle}: restarted source")
         self.q, self.v, self.state_cycle, self.state_wall = q, v, cycle, time.monotonic()
         tau, outcome = self.controller.step(
             q, v, t, cycle, self.wrench, self.wrench_cycle, self.period
@@ -254,9 +277,22 @@ class ControllerNode(Node):
         command.cycle = cycle
         command.effort = tau.tolist()
         self.pub.publish(command)
+        self.publish_reference(msg.header.stamp, cycle)
         self.status["commands"] += 1
         if self.active is not None:
             self._report(outcome)
+
+    def publish_reference(self, stamp: Any, cycle: int) -> None:
+        """The reference this cycle's command tracked (``wam/hybrid_control/reference``)."""
+        c, msg = self.controller, self.reference
+        ref = c.reference
+        msg.header.stamp, msg.cycle = stamp, cycle
+        msg.active, msg.in_contact = c.reference_active, c.reference_in_contact
+        msg.positions, msg.velocities = ref.q.tolist(), ref.v.tolist()
+        msg.accelerations = ref.a.tolist()
+        f, m = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, m.x, m.y, m.z = ref.wrench.tolist()
+        self.reference_pub.publish(msg)
 
     # --- goals ----------------------------------------------------------------------------
     def _report(self, outcome) -> None:
@@ -332,6 +368,7 @@ class ControllerNode(Node):
             self._finish("aborted", "preempted by a newer goal")
         self.controller.start(goal)
         active = self.active = ActiveGoal(handle)
+        self.goal_wall = time.monotonic()
         self.get_logger().info(
             f"executing {len(goal.times)} points over {goal.duration:.3f} s "
             f"({'free motion' if goal.contacts is None else 'contact'})"
@@ -352,8 +389,9 @@ class ControllerNode(Node):
         return CancelResponse.ACCEPT
 
     def check_state_age(self) -> None:
-        """Watchdog: a running goal without joint states for ``state_timeout`` s aborts."""
-        age = time.monotonic() - self.state_wall
+        """Watchdog: a running goal without joint states for ``state_timeout`` s (since the
+        newest state or the goal's start) aborts."""
+        age = time.monotonic() - max(self.state_wall, self.goal_wall)
         if self.active is not None and age > self.state_timeout:
             self.controller.stop(self.q)
             self._finish("aborted", f"stale joint state: none for {age:.3f} s")
