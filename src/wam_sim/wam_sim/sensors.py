@@ -49,7 +49,7 @@ class ForceSensor:
     def __init__(
         self,
         model: pin.Model,
-        probe: pin.Inertia,
+        probe: str | pin.Inertia,
         bias: np.ndarray,
         noise_std: np.ndarray,
         rng: np.random.Generator,
@@ -57,7 +57,8 @@ class ForceSensor:
         self.model = model
         self.data = model.createData()
         self.frame_id = model.getFrameId(names.SENSOR_FRAME)
-        self.inertia = probe
+        # the probe by payload name (its payloads.yaml inertia) or as the plant's inertia
+        self.inertia = probe_inertia(probe) if isinstance(probe, str) else probe
         self._gravity = pin.Motion(model.gravity.linear, np.zeros(3))
         self.bias = np.asarray(bias, dtype=float)
         self.noise_std = np.asarray(noise_std, dtype=float)
