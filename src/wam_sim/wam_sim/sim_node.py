@@ -29,8 +29,9 @@ an already integrated cycle are counted as late and dropped. ``real_time`` steps
 deadlines ``t₀ + k T`` (t₀: start or reset), catching up missed periods (at most
 ``MAX_CATCH_UP`` per tick), and reports ``lost_periods`` = elapsed periods − integrated cycles.
 
-QoS: publishers are RELIABLE, KEEP_LAST 1 (any subscriber kind can match), the command
-subscription is BEST_EFFORT, KEEP_LAST 1 (any publisher kind can match); a lost command is
+QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 100 (any
+subscriber kind can match; a recorder lagging up to 100 ms loses nothing), the command
+subscription BEST_EFFORT, KEEP_LAST 1 (any publisher kind can match); a lost command is
 covered by the resend path. Invalid commands (wrong size, non-finite, beyond
 ``command_limit``) and invalid service requests are answered/logged, counted on /diagnostics
 and never reach the integrator. A diverging integration resets the arm to
@@ -55,7 +56,9 @@ from tf2_msgs.msg import TFMessage
 
 from wam_description import names
 from wam_description.node_support import (
+    LOOP_PUBLISHED,
     log_interfaces,
+    loop_received,
     publish_rejections_periodically,
     run_node,
 )
@@ -78,12 +81,8 @@ MAX_CONTACTS = 2
 MAX_CATCH_UP = 20  # real time: cycles integrated back-to-back in one tick at most
 
 
-PUBLISHED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
-)
-RECEIVED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
-)
+PUBLISHED = LOOP_PUBLISHED
+RECEIVED = loop_received()
 LATCHED = QoSProfile(
     depth=1,
     history=HistoryPolicy.KEEP_LAST,
