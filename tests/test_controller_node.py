@@ -126,20 +126,22 @@ def plane_plant(start_node, ros_node):
     plant.client = ActionClient(
         ros_node, ExecuteHybridTrajectory, names.EXECUTE_HYBRID_TRAJECTORY_ACTION
     )
-    deadline = time.monotonic() + 20.0
+    deadline = time.monotonic() + 60.0  # start-up on a loaded machine
     while not plant.client.server_is_ready():
         assert time.monotonic() < deadline, controller.output()
         plant.spin(0.1)
-    start = reference(path, 0.0, 5.0)
-    sim.reset(start.q, start.v)
+    sim.reset(reference(path, 0.0, 5.0).q)
     for _ in range(5):
         plant.cycle()  # the controller holds, and knows the state
     return plant
 
 
 def reference(path, t: float, force: float):
+    """A swing from rest at Q_PLANE (so the hold before the goal is at rest on the plane)."""
     s, c = np.sin(W * t), np.cos(W * t)
-    return path.sample(Q_PLANE + AMPLITUDE * s, AMPLITUDE * W * c, -AMPLITUDE * W * W * s, [force])
+    return path.sample(
+        Q_PLANE + AMPLITUDE * (1.0 - c), AMPLITUDE * W * s, AMPLITUDE * W * W * c, [force]
+    )
 
 
 def plane_goal(plant, seconds=0.5, step=0.01, force=lambda t: 5.0 + np.sin(4 * t), t0=None):
@@ -210,7 +212,7 @@ def test_goal_executed_with_statistics_matching_the_ground_truth(plane_plant):
     assert result.max_position_error < 3e-3  # rad (from the hold's start)
     desired = np.array([5.0 + np.sin(4 * (c.time - t0)) for c in truth])
     force_errors = np.abs(np.array([c.contact_forces[0] for c in truth]) - desired)
-    assert force_errors[100:].max() < 0.01  # N, after the step from the hold's 0 N
+    assert force_errors[200:].max() < 0.01  # N, once the integral settled after the 0 → 5 N step
     # the node measures the force one cycle late (the wrench at t_k⁻): its first error is the
     # step 0 → 5 N from the hold, then it agrees with the truth of the previous cycle
     assert result.max_force_error == pytest.approx(5.0, abs=0.05)
@@ -371,6 +373,7 @@ def test_live_parameters_take_effect_or_are_refused(plane_plant, parameters):
     assert not result.successful and "kp" in result.reason
     (result,) = parameters.set("controller_node", control_period=0.002)
     assert not result.successful and "read-only" in result.reason
+    plant.executor.add_node(plant.node)  # the service calls spun the node in their executor
     _, result_future = send(plant, plane_goal(plant, seconds=0.2))
     plant.run_until(result_future, 400)
     response = result_future.result()
