@@ -14,6 +14,7 @@ from wam_description import names
 from wam_description.model import shared_model
 from wam_hybrid_control.contact import (
     contact_bases,
+    coupling,
     joint_constraint_basis,
     kinematic_complement,
     point_contact_basis,
@@ -312,3 +313,15 @@ def test_fishers_projector_destabilises_the_tangent_motion_on_the_plane():
         eigenvalues[projector] = np.sort(np.linalg.eigvals(restricted).real)
     assert_close(eigenvalues["joint_space"], np.ones(3))
     assert eigenvalues["fisher"][0] < -0.1
+
+
+@PROPERTY
+@given(seed=seeds, m=st.sampled_from([1, 2, 3]), singular=st.booleans())
+def test_coupling_is_the_smallest_normalised_singular_value(seed, m, singular):
+    rng = np.random.default_rng(seed)
+    N, T_prime = rng.standard_normal((6, m)), rng.standard_normal((6, m))
+    if singular and m > 1:
+        T_prime[:, -1] = T_prime[:, :-1] @ rng.standard_normal(m - 1)
+    unit_columns = (N / np.linalg.norm(N, axis=0)).T @ (T_prime / np.linalg.norm(T_prime, axis=0))
+    expected = np.linalg.svd(unit_columns, compute_uv=False)[-1]
+    assert abs(coupling(N, T_prime) - expected) < 1e-12

@@ -116,6 +116,15 @@ def coupling(N: np.ndarray, T_prime: np.ndarray) -> float:
     if N.shape[1] == 1:
         n, t = N[:, 0], T_prime[:, 0]
         return abs(float(n @ t)) / math.sqrt(float(n @ n) * float(t @ t))
+    if N.shape[1] == 2:  # closed-form singular values of the 2×2 (the dual contact)
+        norms = np.sqrt(
+            np.einsum("ij,ij->j", N, N)[:, None] * np.einsum("ij,ij->j", T_prime, T_prime)
+        )
+        (a, b), (c, d) = ((N.T @ T_prime) / norms).tolist()
+        frobenius, determinant = a * a + b * b + c * c + d * d, a * d - b * c
+        gap = math.sqrt(max(frobenius * frobenius - 4.0 * determinant * determinant, 0.0))
+        largest = math.sqrt(0.5 * (frobenius + gap))
+        return abs(determinant) / largest if largest > 0.0 else 0.0  # σ₁ σ₂ = |det|
     normalised = (N / np.linalg.norm(N, axis=0)).T @ (T_prime / np.linalg.norm(T_prime, axis=0))
     return float(np.linalg.svd(normalised, compute_uv=False)[-1])
 
