@@ -28,6 +28,8 @@ CALIBRATE_FORCE_SENSOR_SERVICE: Final = "wam/ft/calibrate"
 SIM_RESET_SERVICE: Final = "wam_sim/reset"
 SIM_SET_ENVIRONMENT_SERVICE: Final = "wam_sim/set_environment"
 SIM_SET_DISTURBANCES_SERVICE: Final = "wam_sim/set_disturbances"
+DRIVER_ENABLE_SERVICE: Final = "wam/driver/enable"  # std_srvs/SetBool: motor outputs on/off
+DRIVER_EMERGENCY_STOP_SERVICE: Final = "wam/driver/emergency_stop"  # std_srvs/Trigger, latched
 
 # --- Actions -------------------------------------------------------------------------
 EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "wam/execute_hybrid_trajectory"
@@ -39,6 +41,8 @@ MOTOR_CURRENT_COMMAND_TOPIC: Final = "wam/motors/current_command"
 JOINT_STATES_TOPIC: Final = "wam/joint_states"
 JOINT_STATES_ESTIMATED_TOPIC: Final = "wam/joint_states_estimated"  # filtered q and q̇ (§C.2)
 JOINT_TORQUE_COMMAND_TOPIC: Final = "wam/joint_torque_command"
+# wam_interfaces/HybridReference: the controller's reference of each cycle (for recording)
+HYBRID_REFERENCE_TOPIC: Final = "wam/hybrid_control/reference"
 # --- Topics: force sensor ----------------------------------------------------------------
 FT_RAW_TOPIC: Final = "wam/ft/raw"
 FT_COMPENSATED_TOPIC: Final = "wam/ft/compensated"
@@ -52,6 +56,14 @@ SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC: Final = (
     SIM_GROUND_TRUTH_NAMESPACE + "/joint_accelerations"
 )
 SIM_GROUND_TRUTH_CONTACT_WRENCH_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_wrench"
+
+
+SIM_GROUND_TRUTH_CONTACT_IMPULSE_PREFIX: Final = SIM_GROUND_TRUTH_NAMESPACE + "/contact_impulse"
+
+
+def sim_contact_impulse_topic(index: int) -> str:
+    """Ground-truth impact impulse topic of contact ``index`` (published only at impacts)."""
+    return f"{SIM_GROUND_TRUTH_CONTACT_IMPULSE_PREFIX}/contact_{index}"
 
 
 def sim_contact_wrench_topic(index: int) -> str:

@@ -21,6 +21,8 @@ planner_node:
     # Newton: ‖∇J̃′‖ tolerance at the final n and iteration budget per Newton solve.
     newton_tolerance: 1.0e-8
     newton_max_iterations: 60
+    # Newton: iteration budget of the fallback solves at the final n (other initial curves).
+    newton_direct_max_iterations: 300
     # Eq. 2.4.10 correction: stop when every sample is this close (m) to the surface path.
     interpolation_tolerance: 1.0e-9
     # Time scaling keeps joint speeds within this fraction of the model's velocity limits.
