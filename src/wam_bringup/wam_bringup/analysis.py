@@ -30,6 +30,7 @@ from wam_description import names
 from wam_description.model import shared_model
 
 PERIOD = 1e-3  # s
+PRESSING = 1.0  # N: desired normal forces from which on the contact must hold
 
 
 def recorded_topics(contacts: int) -> list[str]:
@@ -82,6 +83,27 @@ class Run:
         return {}
 
 
+PER_CYCLE_TOPICS = (
+    names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC,
+    names.JOINT_STATES_TOPIC,
+    names.JOINT_TORQUE_COMMAND_TOPIC,
+    names.HYBRID_REFERENCE_TOPIC,
+)
+
+
+def recording_gaps(run: Run, contacts: int) -> dict[str, int]:
+    """Per topic published once per cycle: cycles missing between its first and last one.
+
+    In lockstep every cycle's messages are published, so a gap is a message the recording
+    lost (zero everywhere: the bag holds every message of those topics)."""
+    topics = [*PER_CYCLE_TOPICS, *(names.sim_contact_wrench_topic(i) for i in range(contacts))]
+    gaps = {}
+    for topic in topics:
+        cycles = sorted(run.get(topic))
+        gaps[topic] = (cycles[-1] - cycles[0] + 1 - len(cycles)) if cycles else -1
+    return gaps
+
+
 def _aligned(*maps: dict[int, Any]) -> list[int]:
     common = set(maps[0])
     for m in maps[1:]:
@@ -126,6 +148,9 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     """Figures in ``out_dir`` and the summary numbers of the bag's run."""
     run = Run(bag)
     s = signals(run, contacts)
+    if not len(s["cycle"]):
+        truth = run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC)
+        return {"cycles": len(truth), "note": "no cycle has both the truth and a reference"}
     payload = payload or ("dumbbell" if contacts == 2 else "pawn")
     wam = shared_model(payload)
     contact = s["contact"] & s["active"]
@@ -139,11 +164,13 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     )  # fmt: skip
     true_normal = np.einsum("ij,ij->i", s["w_true"][:, :3], direction)
     measured_normal = np.einsum("ij,ij->i", s["w_measured"][:, :3], direction)
+    pressing = contact & (desired_force >= PRESSING)
     tip = np.array([wam.frame_position(q) for q in s["q"][contact]]).reshape(-1, 3)
     commands = run.get(names.JOINT_TORQUE_COMMAND_TOPIC)
     truth_cycles = sorted(run.get(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC))
     wall = np.array([run.receive[k] for k in truth_cycles]) * 1e-9
     summary = {
+        "recording_gaps": recording_gaps(run, contacts),
         "cycles": len(truth_cycles),
         "sim_time": len(truth_cycles) * PERIOD,
         "real_time_factor": (
@@ -159,7 +186,8 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
         "max_force_error": float(np.max(np.abs((true_normal - desired_force)[contact])))
         if contact.any() else 0.0,
         "mean_desired_force": float(np.mean(desired_force[contact])) if contact.any() else 0.0,
-        "min_true_normal_force": float(np.min(true_normal[contact])) if contact.any() else 0.0,
+        # while pressing (desired >= PRESSING): > 0 means the contact held at every cycle
+        "min_true_normal_force": float(np.min(true_normal[pressing])) if pressing.any() else 0.0,
         "rms_measured_force_error": _rms((measured_normal - desired_force)[contact]),
         "rms_velocity_estimate_error": _rms(np.nan_to_num(s["v_est"] - s["v"])[active]),
         "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) else 0.0,
@@ -168,6 +196,22 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None)
     summary["figures"] = [str(p) for p in figures(s, contact, true_normal, measured_normal,
                                                       desired_force, tip, out_dir)]  # fmt: skip
     return summary
+
+
+def _per_joint(plt, t: NDArray, pairs: list[tuple[NDArray, str, str]], unit: str,
+               title: str, path: Path) -> Path:  # fmt: skip
+    """One subplot per joint, each with the (values, style, label) of ``pairs``."""
+    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    for j, ax in enumerate(axes):
+        for values, style, label in pairs:
+            ax.plot(t, values[:, j], style, label=label)
+        ax.set_ylabel(f"joint {j + 1} ({unit})")
+        ax.grid(True)
+    axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("sim time (s)")
+    fig.suptitle(title)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    return path
 
 
 def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: NDArray,
@@ -179,18 +223,10 @@ def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: ND
     import matplotlib.pyplot as plt
 
     t = s["cycle"] * PERIOD
-    paths = []
-    fig, axes = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
-    for j, ax in enumerate(axes):
-        ax.plot(t, s["q_d"][:, j], "b", label="desired (controller reference)")
-        ax.plot(t, s["q"][:, j], "r--", label="actual (simulator truth)")
-        ax.set_ylabel(f"q{j + 1} (rad)")
-        ax.grid(True)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("sim time (s)")
-    fig.suptitle("Joints: desired vs actual (cf. thesis Figs. 4.7-4.8)")
-    paths.append(out_dir / "joints.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    joints = [(s["q_d"], "b", "desired (controller reference)"),
+              (s["q"], "r--", "actual (simulator truth)")]  # fmt: skip
+    paths = [_per_joint(plt, t, joints, "rad", "Joints: desired vs actual (cf. thesis Figs. "
+                        "4.7-4.8)", out_dir / "joints.png")]  # fmt: skip
 
     fig, ax = plt.subplots(figsize=(9, 4))
     ax.plot(t[contact], desired_force[contact], "b", label="desired")
@@ -213,17 +249,9 @@ def figures(s: dict, contact: NDArray, true_normal: NDArray, measured_normal: ND
     paths.append(out_dir / "tip_path.png")
     fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 8), sharex=True)
-    for j, ax in enumerate(axes):
-        ax.plot(t, s["v"][:, j], "k", label="true")
-        ax.plot(t, s["v_est"][:, j], "m--", label="estimated")
-        ax.set_ylabel(f"q̇{j + 1} (rad/s)")
-        ax.grid(True)
-    axes[0].legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlabel("sim time (s)")
-    fig.suptitle("Joint velocity: estimate vs ground truth")
-    paths.append(out_dir / "velocity_estimate.png")
-    fig.savefig(paths[-1], dpi=110, bbox_inches="tight")
+    velocities = [(s["v"], "k", "true"), (s["v_est"], "m--", "estimated")]
+    paths.append(_per_joint(plt, t, velocities, "rad/s", "Joint velocity: estimate vs ground "
+                            "truth", out_dir / "velocity_estimate.png"))  # fmt: skip
     plt.close("all")
     return paths
 
@@ -263,6 +291,7 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--output-dir", type=Path, default=None, help="default: beside the bag")
     args = parser.parse_args(argv)
     out = args.output_dir or args.bag.parent
+    out.mkdir(parents=True, exist_ok=True)
     summary = analyse(args.bag, out, args.contacts)
     (out / "analysis.json").write_text(json.dumps(summary, indent=2))
     print(summary_table({"analysis": summary}))

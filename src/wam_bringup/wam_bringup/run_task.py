@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import threading
 import time
 from pathlib import Path
@@ -39,12 +38,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
+from wam_bringup.launcher import start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
-from wam_bringup.system import node_set
+from wam_bringup.system import default_layout, layouts, node_set, processes, recorder_launch
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
 from wam_description import names
 from wam_description.node_process import NodeProcess
@@ -61,6 +60,7 @@ from wam_interfaces.srv import (
 
 STARTUP_TIMEOUT = 60.0  # s for every node to come up
 CALL_TIMEOUT = 60.0  # s per service call (planning included)
+MIN_REAL_TIME_FACTOR = 0.02  # wall-clock limits of robot-time work assume at least this speed
 DISTURBANCES = {
     "none": SetDisturbances.Request(),
     # §4.4: white-noise joint torques; plus the sensor noise a real JR3 has
@@ -69,11 +69,6 @@ DISTURBANCES = {
         torque_ripple=True, joint_friction=True, torque_noise=True, sensor_noise=True
     ),
 }
-
-
-def workspace_install() -> Path:
-    """The install tree this executable runs from (``install/<pkg>/lib/<pkg>/run_task``)."""
-    return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
 
 
 class TaskClient(Node):
@@ -209,6 +204,7 @@ class MainJob:
             "law": args.law,
             "timing_mode": args.timing_mode,
             "disturbances": args.disturbances,
+            "layout": args.layout,
             "segments": {},
         }
         self.client: TaskClient | None = None
@@ -219,62 +215,41 @@ class MainJob:
 
     # --- processes ----------------------------------------------------------------------
     def start_nodes(self, namespace: str) -> None:
-        install, logs = workspace_install(), self.run_dir / "logs"
+        logs = self.run_dir / "logs"
         values = {
             "payload": self.scenario.payload,
             "timing_mode": self.args.timing_mode,
             "law": self.args.law,
         }
-        remap = ["-r", f"__ns:={namespace}"] if namespace != "/" else []
-        recorder = NodeProcess(
-            install,
-            "wam_bringup",
-            "bag_recorder",
-            [
-                "--ros-args",
-                *remap,
-                "-p",
-                f"output:={self.run_dir / 'bag'}",
-                "-p",
-                f"topics:=[{', '.join(analysis.recorded_topics(self.scenario.contacts))}]",
-            ],
-            logs,
+        topics = analysis.recorded_topics(self.scenario.contacts)
+        recorder_args = ["-p", f"output:={self.run_dir / 'bag'}", "-p",
+                         f"topics:=[{', '.join(topics)}]"]  # fmt: skip
+        self.processes += start_processes(
+            [recorder_launch(recorder_args)], namespace, logs, STARTUP_TIMEOUT, self.say
         )
-        self.processes.append(recorder)
-        for node in node_set(values):
-            self.say(f"starting {node.package} {node.executable}")
-            self.processes.append(
-                NodeProcess(
-                    install, node.package, node.executable, [*node.ros_arguments(), *remap], logs
-                )
-            )
+        recorder = self.processes[0]
+        launches = processes(node_set(values, main_job=True), self.args.layout)
+        self.processes += start_processes(launches, namespace, logs, STARTUP_TIMEOUT, self.say)
         deadline = time.monotonic() + STARTUP_TIMEOUT
-        for process in self.processes[1:]:
-            while "publishes:" not in process.output():
-                if not process.alive() or time.monotonic() > deadline:
-                    raise RuntimeError(f"{process.name} did not start:\n{process.output()}")
-                time.sleep(0.1)
         while ALL_SUBSCRIBED not in recorder.output():
             if not recorder.alive() or time.monotonic() > deadline:
                 raise RuntimeError(f"bag_recorder did not subscribe:\n{recorder.output()}")
             time.sleep(0.1)
 
     def stop_nodes(self) -> None:
-        for process in reversed(self.processes):  # the recorder last: it sees everything
-            status = process.stop(timeout=20.0)
-            if status != 0:
-                self.say(f"{process.name} exited with status {status} (log: {process.log_path})")
+        # the recorder (started first) stops last: it sees everything
+        for note in stop_processes(self.processes):
+            self.say(note)
+        self.processes = []
 
     # --- steps ---------------------------------------------------------------------------
     def run(self) -> None:
         client = self.client = TaskClient()
-        self.start_nodes(client.get_namespace())
-        reply = client.call(SetBool, names.DRIVER_ENABLE_SERVICE, SetBool.Request(data=True))
-        if not reply.success:
-            raise RuntimeError(f"driver refused to enable its outputs: {reply.message}")
+        self.start_nodes(client.get_namespace())  # the driver enables its outputs at start
         client.call(SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE,
                     DISTURBANCES[self.args.disturbances])  # fmt: skip
-        self.calibrate()
+        if self.args.calibration == "run":
+            self.calibrate()
         environment = self.scenario.environment()
         start = self.scenario.start
         self.free_move("approach", start, 2.0)
@@ -290,20 +265,24 @@ class MainJob:
     def calibrate(self) -> None:
         self.say("JR3 calibration: slow tour of the calibration poses, readings at rest")
         q = self.client.wait_for_state(30.0)
-        tour = pose_tour("calibration", q, CALIBRATION_POSES, move=1.0, dwell=0.6)
+        self.say(f"arm at q = {np.round(q, 4).tolist()} rad")
+        tour = pose_tour("calibration", q, CALIBRATION_POSES, move=1.5, dwell=0.5)
         done: dict[str, Any] = {}
 
+        # wall-clock limit: lockstep runs as fast as the loop does (down to RTF 0.02 allowed)
+        limit = tour.duration / MIN_REAL_TIME_FACTOR
+
         def collect() -> None:
-            request = CalibrateForceSensor.Request(min_samples=0, timeout=tour.duration + 30.0)
+            request = CalibrateForceSensor.Request(min_samples=0, timeout=limit)
             done["reply"] = self.client.call(
                 CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, request,
-                timeout=tour.duration + 60.0,
+                timeout=limit + CALL_TIMEOUT,
             )  # fmt: skip
 
         collector = threading.Thread(target=collect, daemon=True)
         collector.start()
         self.execute(tour, None)
-        collector.join(120.0)
+        collector.join(limit + CALL_TIMEOUT)
         reply = done.get("reply")
         if reply is None or not reply.success:
             raise RuntimeError(f"calibration failed: {getattr(reply, 'message', 'no reply')}")
@@ -372,9 +351,15 @@ class MainJob:
         self.summary["completed"] = completed
         self.summary["wall_time"] = time.monotonic() - self.started
         bag = self.run_dir / "bag"
-        if bag.exists():
+        if (bag / "metadata.yaml").exists():
             self.say("analysing the bag")
-            self.summary["analysis"] = analysis.analyse(bag, self.run_dir, self.scenario.contacts)
+            try:
+                self.summary["analysis"] = analysis.analyse(
+                    bag, self.run_dir, self.scenario.contacts, self.scenario.payload
+                )
+            except Exception as err:  # a partial bag (interrupted run) must still leave a summary
+                self.say(f"analysis failed: {err!r}")
+                self.summary["analysis"] = {"note": f"analysis failed: {err}"}
         (self.run_dir / "summary.json").write_text(json.dumps(self.summary, indent=2))
         return self.summary
 
@@ -387,6 +372,10 @@ def run(argv: list[str]) -> None:
                         choices=("joint_space", "fisher", "operational_space"))  # fmt: skip
     parser.add_argument("--timing-mode", default="lockstep", choices=("lockstep", "real_time"))
     parser.add_argument("--disturbances", default="thesis", choices=sorted(DISTURBANCES))
+    parser.add_argument("--calibration", default="run", choices=("run", "skip"),
+                        help="skip: keep the JR3 node's calibration (quick runs)")  # fmt: skip
+    parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
+                        help="process layout of config/system.yaml")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     args = parser.parse_args(argv)
     run_dir = args.output_dir / time.strftime(f"task-{args.scenario}-%Y%m%d-%H%M%S")

@@ -23,6 +23,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
@@ -31,6 +32,22 @@ from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
 SPIN_TIMEOUT = 0.1  # s: how soon a stop request is noticed
+
+# QoS of the 1 kHz loop's topics, the same for every node. Published: RELIABLE, KEEP_LAST 100,
+# so a RELIABLE reader that falls behind by up to 100 ms loses nothing (ros2 bag record adapts
+# to RELIABLE and records every message; best-effort depth-1 readers always get the newest).
+LOOP_PUBLISHED = QoSProfile(
+    depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+)
+
+
+def loop_received(depth: int = 1) -> QoSProfile:
+    """QoS of a loop subscription: BEST_EFFORT (matches any publisher), newest ``depth``."""
+    return QoSProfile(
+        depth=depth, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
+    )
+
+
 # Interfaces every rclpy node has; log_interfaces leaves them out.
 _STANDARD_TOPICS = ("/rosout", "/parameter_events")
 _PARAMETER_SERVICES = (
@@ -44,36 +61,49 @@ _PARAMETER_SERVICES = (
 )
 
 
+_STOP = threading.Event()  # set by SIGINT/SIGTERM in a run_node process
+
+
 def _stop_on_signals() -> threading.Event:
-    """An event set by SIGINT or SIGTERM (Python handlers: no exception inside callbacks)."""
-    stop = threading.Event()
+    """The event SIGINT and SIGTERM set (Python handlers: no exception inside callbacks)."""
 
     def handler(signum: int, frame: Any) -> None:
-        stop.set()
+        _STOP.set()
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
-    return stop
+    return _STOP
 
 
-def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
+def stop_requested() -> bool:
+    """True once the process was asked to stop: a callback that runs long (a service that
+    collects data) checks it and returns early, so the node can shut down."""
+    return _STOP.is_set()
+
+
+def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
     """``main()`` body of a node executable: init, spin until SIGINT/SIGTERM, clean shutdown.
 
-    ROS arguments (``--ros-args -r __ns:=/ns -p name:=value ...``) are taken from
-    ``sys.argv``. A bad parameter (:class:`InputError` from the node's constructor) stops the
-    process with one line on stderr and exit status 2; a signal ends it with status 0.
+    Several ``make_nodes`` share the process and one executor (as ROS 2 composition does):
+    each stays a separate node talking over topics. ROS arguments (``--ros-args -r
+    __ns:=/ns -p name:=value ...``) are taken from ``sys.argv``. A bad parameter
+    (:class:`InputError` from a node's constructor) stops the process with one line on stderr
+    and exit status 2; a signal ends it with status 0.
     """
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = _stop_on_signals()
-    node = executor = None
+    nodes: list[Node] = []
+    executor = None
     try:
         try:
-            node = make_node()
+            for make_node in make_nodes:
+                nodes.append(make_node())
         except InputError as err:  # bad parameters: one clear line, no traceback
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
         executor = executor_factory()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
@@ -81,7 +111,7 @@ def run_node(make_node: Callable[[], Node], executor_factory=SingleThreadedExecu
     finally:
         if executor is not None:
             executor.shutdown(timeout_sec=1.0)
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
 
