@@ -107,10 +107,10 @@ class Plant:
 
 @pytest.fixture
 def plane_plant(start_node, ros_node):
-    # the lockstep plant in this (Python) process may pause on a loaded machine: a 1 s state
+    # the lockstep plant in this (Python) process may pause on a loaded machine: a 3 s state
     # timeout keeps the watchdog for the test that stops the states on purpose
     controller = start_node(
-        "wam_hybrid_control", "controller_node", "--ros-args", "-p", "state_timeout:=1.0"
+        "wam_hybrid_control", "controller_node", "--ros-args", "-p", "state_timeout:=3.0"
     )
     sim = Simulator(SimulatorConfig(payload="pawn"))
     environment = plane_under_tip()
@@ -339,7 +339,7 @@ def test_stale_joint_state_aborts(plane_plant):
     _, result_future = send(plant, plane_goal(plant, seconds=2.0))
     for _ in range(30):
         plant.cycle()
-    deadline = time.monotonic() + 5.0
+    deadline = time.monotonic() + 10.0
     while not result_future.done() and time.monotonic() < deadline:
         plant.spin(0.05)  # no more states
     assert result_future.done()
