@@ -42,14 +42,15 @@ from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
+    LOOP_PUBLISHED,
     log_interfaces,
+    loop_received,
     publish_rejections_periodically,
     run_node,
     seconds,
@@ -106,12 +107,8 @@ PARAMETERS = {
     "diagnostics_period": Spec("Period (s) of the counts on /diagnostics.", 0.01, 3600.0),
 }
 
-PUBLISHED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
-)
-RECEIVED = QoSProfile(
-    depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT
-)
+PUBLISHED = LOOP_PUBLISHED
+RECEIVED = loop_received()
 
 
 def _vector(values: dict[str, Any], name: str, size: int) -> np.ndarray:
