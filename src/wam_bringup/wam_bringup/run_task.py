@@ -365,14 +365,18 @@ class MainJob:
         self.summary["completed"] = completed
         self.summary["wall_time"] = time.monotonic() - self.started
         bag = self.run_dir / "bag"
-        if bag.exists():
+        if (bag / "metadata.yaml").exists():
             self.say("analysing the bag")
-            self.summary["analysis"] = analysis.analyse(
-                bag, self.run_dir, self.scenario.contacts,
-                coupling_frequencies=getattr(self.scenario, "coupling_frequencies", None),
-            )  # fmt: skip
-            if getattr(self.scenario, "transition", False):
-                self.summary["analysis"]["transition"] = analysis.transition_analysis(bag)
+            try:
+                self.summary["analysis"] = analysis.analyse(
+                    bag, self.run_dir, self.scenario.contacts, self.scenario.payload,
+                    coupling_frequencies=getattr(self.scenario, "coupling_frequencies", None),
+                )  # fmt: skip
+                if getattr(self.scenario, "transition", False):
+                    self.summary["analysis"]["transition"] = analysis.transition_analysis(bag)
+            except Exception as err:  # a partial bag (interrupted run) must still leave a summary
+                self.say(f"analysis failed: {err!r}")
+                self.summary["analysis"] = {"note": f"analysis failed: {err}"}
         (self.run_dir / "summary.json").write_text(json.dumps(self.summary, indent=2))
         return self.summary
 
