@@ -387,6 +387,9 @@ def coupling_table(table: dict) -> str:
     head = (f"  cross-coupling   at f₁_freq {table['force_frequency']:.3g} Hz   "
             f"at z_freq {table['motion_frequency']:.3g} Hz   coupling ratio")  # fmt: skip
     rows = [head]
+    if not table["separable"]:
+        rows.append(f"  (window {table['window']:.2f} s < 1/|z_freq - f₁_freq|: the two "
+                    "frequencies are not separated; run a longer --duration)")  # fmt: skip
     for group, unit in (("motion", "rad|m"), ("force", "N")):
         for name, row in table[group].items():
             rows.append(

@@ -23,8 +23,10 @@ from numpy.typing import NDArray
 def sinusoid_amplitudes(t: NDArray, x: NDArray, frequencies: Sequence[float]) -> NDArray:
     """Amplitudes of ``x(t)`` (N, or N×m: per column) at ``frequencies`` (Hz), jointly
     least-squares fitted with an offset and a linear trend; shape (len(frequencies),) or
-    (len(frequencies), m). The fit needs at least one period of the lowest frequency to
-    separate them."""
+    (len(frequencies), m). Two frequencies are separated only over a window of at least
+    ``1 / |f_a − f_b|`` (5 s for Eq. 4.5.1's 0.8 and 1 Hz); over a shorter one their sinusoids
+    are nearly collinear and the fit splits a tone between them (see
+    :func:`cross_coupling`'s ``separable``)."""
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     columns = [np.ones_like(t), t - t.mean()]
@@ -52,10 +54,14 @@ def cross_coupling(t: NDArray, motion_errors: dict[str, NDArray], force_errors: 
     """The §4.5 cross-coupling table: the amplitude of every motion error at the force and
     at the motion frequency, and of every force error at both, with the ratio
     ``coupling = amplitude at the other subsystem's frequency / amplitude at its own``
-    (small: decoupled)."""
+    (small: decoupled); ``separable`` tells whether the window (s) is long enough,
+    ``≥ 1 / |z_freq − f₁_freq|``, for the two amplitudes to be told apart."""
     frequencies = (force_frequency, motion_frequency)
+    window = float(t[-1] - t[0] + np.median(np.diff(t))) if len(t) > 1 else 0.0  # N samples
     result: dict = {"force_frequency": force_frequency, "motion_frequency": motion_frequency,
-                    "samples": len(t), "motion": {}, "force": {}}  # fmt: skip
+                    "samples": len(t), "window": window,
+                    "separable": window * abs(motion_frequency - force_frequency) >= 1.0 - 1e-9,
+                    "motion": {}, "force": {}}  # fmt: skip
     for group, errors, own in (("motion", motion_errors, 1), ("force", force_errors, 0)):
         for name, x in errors.items():
             at_force, at_motion = sinusoid_amplitudes(t, x, frequencies)
