@@ -60,5 +60,6 @@ def test_cross_coupling_table_reports_both_frequencies_and_ratios():
     assert abs(f1["coupling"] - 0.1) < 1e-9
     assert table["force"]["f2"]["coupling"] == float("inf")  # no own-frequency content
     assert table["samples"] == len(T) and table["separable"]  # 5 s = 1 / (1 - 0.8 Hz)
-    short = cross_coupling(T[:2000], motion, force, F_FORCE, F_MOTION)
+    cut = {name: x[:2000] for name, x in motion.items()}
+    short = cross_coupling(T[:2000], cut, cut, F_FORCE, F_MOTION)  # 2 s: not separable
     assert not short["separable"]
