@@ -95,8 +95,8 @@ def coupling_figure(t: NDArray, motion_errors: dict[str, NDArray],
     ):
         for name, x in errors.items():
             freq, amplitude = amplitude_spectrum(x, period)
-            shown = freq <= 4.0 * max(f_force, f_motion)
-            line = ax.semilogy(freq[shown], amplitude[shown] + 1e-300, label=name)[0]
+            shown = (freq > 0.0) & (freq <= 4.0 * max(f_force, f_motion))  # no DC bin
+            line = ax.semilogy(freq[shown], amplitude[shown], label=name)[0]
             fit = table[group][name]
             ax.plot([f_force, f_motion], [fit["at_force_frequency"], fit["at_motion_frequency"]],
                     "o", color=line.get_color())  # fmt: skip
