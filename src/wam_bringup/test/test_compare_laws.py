@@ -6,7 +6,11 @@ from wam_bringup.compare_laws import COLUMNS, MISMATCH, markdown, row
 
 
 def summary(completed: bool, rms_joint: float, rms_force: float, max_force: float) -> dict:
-    segments = {"§4.4 plane task": {"success": completed, "message": "contact lost: x"}}
+    segments = {
+        "approach": {"success": True, "message": "", "rms_position_error": 9.0},
+        "§4.4 plane task": {"success": completed, "message": "contact lost: x",
+                            "rms_position_error": 5e-4},
+    }  # fmt: skip
     return {
         "completed": completed,
         "segments": segments,
@@ -33,5 +37,6 @@ def test_rows_and_markdown():
     text = markdown(rows, {"mismatch": MISMATCH["thesis"]})
     lines = text.splitlines()
     assert lines[0].count("|") == len(COLUMNS) + 1
-    assert "| plane | 10.9 | joint_space | True | 1 | 2 | 0.2 | 0.9 | 1 |" in lines
+    assert rows[0]["contact_rms_joint_error_mrad"] == 0.5  # the contact goal's, not approach's
+    assert "| plane | 10.9 | joint_space | True | 1 | 2 | 0.5 | 0.2 | 0.9 | 1 |" in lines
     assert "* plane / fisher failed: boom" in text

@@ -10,8 +10,10 @@ it runs the main job (``run_task``, one process per run: the one pipeline of the
 ``--disturbances all`` (torque ripple, Coulomb and viscous friction, torque noise, JR3 noise)
 and the simulator's model mismatch (``--sim-param model_mismatch.*``: the plant's link masses,
 inertias and armatures differ from the model the controllers use), then tabulates, from the
-runs' ``summary.json`` (simulator ground truth), RMS joint error, RMS and max normal-force
-error per law, and writes ``comparison.json`` and ``comparison.md`` in the output folder.
+runs' ``summary.json`` (simulator ground truth), RMS joint error (all goals, free motion
+included), RMS joint error of the contact goal alone (the action's result), RMS and max
+normal-force error per law, and writes ``comparison.json`` and ``comparison.md`` in the
+output folder.
 
 Usage: ``compare_laws [--poses plane plane_stretched] [--laws ...] [--duration S]
 [--output-dir DIR] [--mismatch none|thesis]``; a run that fails (e.g. a law whose loop
@@ -55,6 +57,7 @@ COLUMNS = (
     ("completed", "completed"),
     ("rms_joint_error_mrad", "RMS joint error (mrad)"),
     ("max_joint_error_mrad", "max joint error (mrad)"),
+    ("contact_rms_joint_error_mrad", "in contact: RMS joint error (mrad)"),
     ("rms_force_error", "RMS force error (N)"),
     ("max_force_error", "max force error (N)"),
     ("min_true_normal_force", "min normal force (N)"),
@@ -96,11 +99,20 @@ def row(pose: str, law: str, summary: dict) -> dict:
         "completed": bool(summary.get("completed")),
         "rms_joint_error_mrad": a.get("rms_joint_error", nan) * 1e3,
         "max_joint_error_mrad": a.get("max_joint_error", nan) * 1e3,
+        "contact_rms_joint_error_mrad": _contact_statistic(summary, "rms_position_error") * 1e3,
         "rms_force_error": a.get("rms_force_error", nan),
         "max_force_error": a.get("max_force_error", nan),
         "min_true_normal_force": a.get("min_true_normal_force", nan),
         "failure": "" if summary.get("completed") else _failure(summary),
     }
+
+
+def _contact_statistic(summary: dict, key: str) -> float:
+    """``key`` of the contact goal's result (the controller's own statistics, against its
+    estimated state; the free-motion approach and leave excluded)."""
+    contact = [s for name, s in summary.get("segments", {}).items()
+               if name not in ("approach", "leave contact", "calibration")]  # fmt: skip
+    return float(contact[0][key]) if contact else float("nan")
 
 
 def _failure(summary: dict) -> str:
