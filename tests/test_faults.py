@@ -1,0 +1,433 @@
+"""Fault tests over DDS (issue 13, item 6): the node set in lockstep, one node per process.
+
+* a killed velocity estimator: the controller aborts its goal into the hold within its
+  stale-input limit (``state_timeout``), the driver's watchdog zeroes the currents once
+  torque commands stop, and the simulator's ground truth shows the joints unpowered;
+* NaN, infinite and spiking raw wrenches on ``wam/ft/raw`` (published by the test next to
+  the simulator's): jr3_node rejects and counts the non-finite ones, no non-finite torque is
+  ever published, and a spike beyond ``max_force`` aborts a contact goal;
+* a killed and restarted controller: the currents stay zero until ``wam/driver/enable``,
+  then the arm tracks a goal again;
+* SIGINT on the main job (``run_task``): no traceback, no process and no Fast DDS shared
+  memory left behind, a readable bag.
+
+Each node runs from its installed executable in the test's namespace; every node is
+stopped by signal (SIGTERM/SIGINT: rclpy's clean stop), never SIGKILL, so nothing leaks.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import signal
+import threading
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rclpy.action import ActionClient
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_srvs.srv import SetBool
+
+from wam_bringup.bag import read_bag
+from wam_bringup.run_task import contact_model, goal_message
+from wam_bringup.scenarios import Surfaces
+from wam_bringup.task import hold_with_wrench, min_jerk_segment
+from wam_description import names
+from wam_description.model import shared_model
+from wam_description.node_support import seconds
+from wam_interfaces.action import ExecuteHybridTrajectory
+from wam_interfaces.msg import (
+    ContactModel,
+    HybridReference,
+    JointTorqueCommand,
+    MotorCurrentCommand,
+)
+from wam_interfaces.srv import SetEnvironment
+from wam_sim.scenarios import Q_PLANE, UP
+
+T = 1e-3
+UP_TIMEOUT = 120.0  # s for a node process to come up on a loaded machine
+WAIT = 120.0  # s for anything that takes a few hundred lockstep cycles
+STATE_TIMEOUT = 1.0  # s: controller_node's stale-input limit (wall clock)
+WATCHDOG_PERIOD = 0.25 * STATE_TIMEOUT  # its check timer (controller_node: state_timeout / 4)
+COMMAND_TIMEOUT = 0.5  # s: a lockstep cycle waits this long for its torque command
+WATCHDOG_CYCLES = 4  # consecutive missed cycles that trip the driver's watchdog
+RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+SENSOR_BIAS = [0.8, -0.5, 1.2, 0.02, -0.015, 0.005]  # config/wam_sim.yaml sensor_bias
+CONTROLLER = ("-p", f"state_timeout:={STATE_TIMEOUT}")
+SPIKE_LEAD = 12  # cycles (below the controller's stale_cycles, 20)
+
+
+def wait_for(done: Callable[[], bool], what: str, timeout: float = WAIT) -> None:
+    deadline = time.monotonic() + timeout
+    while not done():
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out waiting for {what}")
+        time.sleep(0.01)
+
+
+def wait_up(*processes) -> None:
+    for process in processes:
+        wait_for(
+            lambda p=process: "publishes:" in p.output() or not p.alive(),
+            f"{process.name} to come up",
+            UP_TIMEOUT,
+        )
+        assert process.alive(), process.output()
+
+
+class Observer:
+    """The test's view of the loop: every torque and current command, the ground truth, the
+    controller's references and /diagnostics, spun in a background thread."""
+
+    def __init__(self, node) -> None:
+        self.node = node
+        self.torques: dict[int, list[float]] = {}
+        self.currents: dict[int, list[float]] = {}
+        self.truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.references: dict[int, bool] = {}
+        self.raw_stamp = -math.inf
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.messages: dict[str, str] = {}
+        sub = node.create_subscription
+        sub(JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self._torque, RELIABLE)
+        sub(MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self._current, RELIABLE)
+        sub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, self._truth, RELIABLE)
+        sub(HybridReference, names.HYBRID_REFERENCE_TOPIC, self._reference, RELIABLE)
+        sub(WrenchStamped, names.FT_RAW_TOPIC, self._raw, RELIABLE)
+        sub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self._diagnostics, 100)
+        self.raw_pub = node.create_publisher(WrenchStamped, names.FT_RAW_TOPIC, 10)
+        self.action = ActionClient(
+            node, ExecuteHybridTrajectory, names.EXECUTE_HYBRID_TRAJECTORY_ACTION
+        )
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(node)
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(5.0)
+        self.executor.remove_node(self.node)
+
+    # --- callbacks ------------------------------------------------------------------------
+    def _torque(self, msg) -> None:
+        self.torques[msg.cycle] = list(msg.effort)
+
+    def _current(self, msg) -> None:
+        self.currents[msg.cycle] = list(msg.currents)
+
+    def _truth(self, msg) -> None:
+        cycle = round(seconds(msg.header.stamp) / T)
+        self.truth[cycle] = (np.array(msg.position), np.array(msg.effort))
+
+    def _reference(self, msg) -> None:
+        self.references[msg.cycle] = msg.active
+
+    def _raw(self, msg) -> None:
+        stamp = seconds(msg.header.stamp)
+        if math.isfinite(msg.wrench.force.z) and abs(msg.wrench.force.z) < 100.0:
+            self.raw_stamp = max(self.raw_stamp, stamp)  # the simulator's, not ours
+
+    def _diagnostics(self, msg) -> None:
+        for status in msg.status:
+            self.diagnostics[status.name] = {v.key: v.value for v in status.values}
+            self.messages[status.name] = status.message
+
+    # --- queries --------------------------------------------------------------------------
+    def status(self, suffix: str) -> dict[str, str]:
+        """The newest values of the /diagnostics status whose name ends with ``suffix``
+        (``{}`` until one arrived)."""
+        found = [v for k, v in self.diagnostics.items() if k.endswith(suffix)]
+        return found[-1] if found else {}
+
+    def message(self, suffix: str) -> str:
+        found = [v for k, v in self.messages.items() if k.endswith(suffix)]
+        return found[-1] if found else ""
+
+    @property
+    def cycle(self) -> int:
+        return max(self.truth, default=-1)
+
+    def q(self) -> np.ndarray:
+        wait_for(lambda: self.truth, "the ground truth")
+        return self.truth[self.cycle][0].copy()
+
+    def call(self, srv_type, name: str, request, timeout: float = WAIT):
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), name
+        future = client.call_async(request)
+        wait_for(future.done, f"the reply of {name}", timeout)
+        self.node.destroy_client(client)
+        return future.result()
+
+    def send(self, goal) -> Any:
+        """Send ``goal``; returns the future of its result (the goal must be accepted)."""
+        assert self.action.wait_for_server(timeout_sec=WAIT)
+        sent = self.action.send_goal_async(goal)
+        wait_for(sent.done, "the goal response")
+        assert sent.result().accepted
+        return sent.result().get_result_async()
+
+    def result(self, future) -> Any:
+        wait_for(future.done, "the goal's result", 4 * WAIT)
+        return future.result().result
+
+    def free_move(self, target, duration: float) -> Any:
+        segment = min_jerk_segment("move", self.q(), np.asarray(target), duration, dwell=0.1)
+        return self.send(goal_message(segment, ContactModel(type=ContactModel.NONE)))
+
+    def enable(self, on: bool = True) -> None:
+        reply = self.call(SetBool, names.DRIVER_ENABLE_SERVICE, SetBool.Request(data=on))
+        assert reply.success, reply.message
+
+
+def calibration_file(path: Path) -> Path:
+    """A JR3 calibration file holding the simulator's payload and bias (exact compensation)."""
+    path.write_text(
+        yaml.safe_dump(
+            {"mass": 0.2, "mass_com": [0.0, 0.0, 0.00405], "bias": SENSOR_BIAS, "payload": "pawn"}
+        )
+    )
+    return path
+
+
+@pytest.fixture
+def loop(start_node, ros_node, tmp_path):
+    """The 1 kHz chain in lockstep, each node in a process of its own (sim_node last, as
+    the main job starts it): returns (processes by executable, observer)."""
+    driver = ("-p", "enable_outputs_on_start:=true", "-p", f"command_timeout:={COMMAND_TIMEOUT}",
+              "-p", f"watchdog_cycles:={WATCHDOG_CYCLES}")  # fmt: skip
+    jr3 = ("-p", f"calibration_file:={calibration_file(tmp_path / 'jr3.yaml')}")
+    processes = {
+        "stg_driver_node": start_node("wam_drivers", "stg_driver_node", "--ros-args", *driver),
+        "velocity_estimator_node": start_node("wam_drivers", "velocity_estimator_node"),
+        "jr3_node": start_node("wam_drivers", "jr3_node", "--ros-args", *jr3),
+        "controller_node": start_node(
+            "wam_hybrid_control", "controller_node", "--ros-args", *CONTROLLER
+        ),
+    }
+    wait_up(*processes.values())
+    observer = Observer(ros_node)
+    processes["sim_node"] = start_node("wam_sim", "sim_node")
+    wait_up(processes["sim_node"])
+    wait_for(lambda: len(observer.torques) > 20, "the loop to run")
+    yield processes, observer
+    observer.close()
+
+
+def terminate(process) -> None:
+    """``kill PID`` (SIGTERM): the node stops (cleanly, releasing its shared memory)."""
+    os.kill(process.pid, signal.SIGTERM)
+    wait_for(lambda: not process.alive(), f"{process.name} to exit")
+
+
+def test_killed_estimator_aborts_goal_and_trips_the_watchdog(loop):
+    processes, obs = loop
+    future = obs.free_move(obs.q() + np.array([0.0, -0.3, 0.0, 0.3]), duration=3.0)
+    wait_for(lambda: sum(obs.references.values()) > 100, "the goal to run 100 cycles")
+    terminate(processes["velocity_estimator_node"])
+    killed_at = obs.cycle
+    result = obs.result(future)
+    assert not result.success
+    stale = re.search(r"stale joint state: none for ([0-9.]+) s", result.message)
+    assert stale, result.message
+    age = float(stale.group(1))
+    print(f"abort after {age:.3f} s without a state (state_timeout {STATE_TIMEOUT} s)")
+    assert STATE_TIMEOUT < age < STATE_TIMEOUT + WATCHDOG_PERIOD + 1.0  # timer jitter on load
+
+    # the driver: no command for WATCHDOG_CYCLES cycles -> fault, zero currents from then on
+    wait_for(lambda: obs.message("outputs").startswith("watchdog fault"), "the watchdog fault")
+    driver = processes["stg_driver_node"]
+    wait_for(lambda: "watchdog tripped" in driver.output(), "the driver's log")
+    wait_for(lambda: obs.cycle > killed_at + 200, "the arm to move unpowered")
+    last_command = max(obs.torques)
+    no_command = [k for k in sorted(obs.currents) if k > last_command]
+    held = no_command[: WATCHDOG_CYCLES - 1]  # missed cycles hold the last currents
+    zeroed = no_command[WATCHDOG_CYCLES - 1 :]
+    print(f"last torque command of cycle {last_command}, killed at cycle {killed_at}; "
+          f"watchdog tripped at cycle {zeroed[0]}")  # fmt: skip
+    for k in held:
+        np.testing.assert_array_equal(obs.currents[k], obs.currents[last_command])
+    assert zeroed[0] - last_command == WATCHDOG_CYCLES
+    assert all(not any(obs.currents[k]) for k in zeroed)
+    # ground truth: the motors apply nothing (effort = applied joint torque, no torque noise)
+    # and the arm sags under gravity
+    efforts = np.array([obs.truth[k][1] for k in obs.truth if k > zeroed[0]])
+    np.testing.assert_array_equal(efforts, 0.0)
+    drop = obs.truth[obs.cycle][0] - obs.truth[zeroed[0]][0]
+    print(f"joint drift unpowered over {obs.cycle - zeroed[0]} cycles: {drop.round(3)} rad")
+    assert np.abs(drop).max() > 0.01
+    counts = obs.status("driver")
+    assert counts.get("watchdog_trips") == "1", counts
+
+
+def test_nan_and_spikes_in_the_raw_wrench(loop):
+    _, obs = loop
+    q = obs.q()
+    tip_plane = _plane_under_tip(q)
+    reply = obs.call(SetEnvironment, names.SIM_SET_ENVIRONMENT_SERVICE,
+                     SetEnvironment.Request(environment=contact_model(tip_plane)))  # fmt: skip
+    assert reply.success, reply.message
+    # non-finite readings next to the simulator's: rejected, counted, the loop goes on
+    bad = [math.nan, math.inf, -math.inf] * 4
+    for value in bad:
+        obs.raw_pub.publish(_raw(obs.raw_stamp, [0.0, 0.0, value, 0.0, 0.0, 0.0]))
+        time.sleep(0.05)
+    jr3 = "jr3_node: input validation"
+    wait_for(lambda: obs.status(jr3).get("rejected.ft_raw") == str(len(bad)),
+             "jr3_node to count the non-finite readings")  # fmt: skip
+    print(f"jr3_node counted {len(bad)} non-finite raw readings: {obs.status(jr3)}")
+
+    # a contact goal pressing 5 N at the held pose, then a 200 N spike: over-force abort
+    q = obs.q()
+    push = np.array([0.0, 0.0, 5.0, 0.0, 0.0, 0.0])
+    segment = hold_with_wrench("press", q, np.zeros(6), push, duration=2.0)
+    future = obs.send(goal_message(segment, contact_model(_plane_under_tip(q))))
+    wait_for(lambda: sum(obs.references.values()) > 300, "the contact goal to press")
+    # the spike is stamped SPIKE_LEAD cycles ahead: jr3_node takes it as that cycle's reading
+    # (the simulator's readings in between are out of order, the one of that cycle a
+    # duplicate); if it arrived too late (rejected as out of order), try again
+    for _attempt in range(5):
+        spiked = round(obs.raw_stamp / T) + SPIKE_LEAD
+        obs.raw_pub.publish(_raw(spiked * T, [0.0, 0.0, -200.0, 0.0, 0.0, 0.0]))
+        wait_for(lambda s=spiked: future.done() or obs.cycle > s + 100, "the spike's cycle")
+        if future.done():
+            break
+    result = obs.result(future)
+    assert not result.success
+    assert "beyond max_force" in result.message, result.message
+    aborted = min(k for k, active in obs.references.items() if k > spiked - 20 and not active)
+    print(f"spike at cycle {spiked}, goal aborted at cycle {aborted}: {result.message}")
+    assert spiked <= aborted <= spiked + 2
+
+    wait_for(lambda: obs.cycle > aborted + 100, "100 cycles of hold")
+    torques = np.array(list(obs.torques.values()))
+    span = max(obs.torques) - min(obs.torques) + 1
+    print(f"{len(torques)} torque commands recorded of {span} cycles, all finite")
+    assert len(torques) > 0.9 * span
+    assert np.all(np.isfinite(torques))
+    wait_for(lambda: obs.status("stg_driver_node: input validation"), "driver diagnostics")
+    driver = obs.status("stg_driver_node: input validation")
+    assert "rejected.joint_torque_command" not in driver, driver
+
+
+def _plane_under_tip(q) -> Surfaces:
+    tip = shared_model("pawn").frame_position(q, names.TIP_FRAME)
+    return Surfaces(ContactModel.PLANE, np.array([tip]), np.array([UP]))
+
+
+def _raw(stamp: float, wrench) -> WrenchStamped:
+    msg = WrenchStamped()
+    ns = round(stamp * 1e9) if math.isfinite(stamp) else 0
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    msg.header.frame_id = names.SENSOR_FRAME
+    w = [float(x) for x in wrench]
+    msg.wrench = Wrench(force=Vector3(x=w[0], y=w[1], z=w[2]),
+                        torque=Vector3(x=w[3], y=w[4], z=w[5]))  # fmt: skip
+    return msg
+
+
+def test_restarted_controller_needs_an_explicit_enable(loop, start_node):
+    processes, obs = loop
+    terminate(processes["controller_node"])
+    wait_for(lambda: obs.message("outputs").startswith("watchdog fault"), "the watchdog fault")
+    restarted = start_node("wam_hybrid_control", "controller_node", "--ros-args", *CONTROLLER)
+    wait_up(restarted)
+    first = max(obs.torques) + 1
+    wait_for(lambda: len([k for k in obs.torques if k >= first]) > 200, "commands again")
+    # commands flow again, yet the outputs stay off: zero currents, a disabled driver
+    answered = [k for k in obs.currents if k >= first]
+    assert len(answered) > 150
+    assert all(not any(obs.currents[k]) for k in answered)
+    assert obs.message("outputs").startswith("watchdog fault")
+    obs.enable()
+    enabled = obs.cycle
+    # the unpowered arm fell onto its joint stops: back to the start pose, from within limits
+    wam = shared_model("pawn")
+    start = np.clip(obs.q(), wam.lower, wam.upper)
+    segment = min_jerk_segment("back", start, Q_PLANE, 1.5, dwell=0.1)
+    future = obs.send(goal_message(segment, ContactModel(type=ContactModel.NONE)))
+    result = obs.result(future)
+    assert result.success, result.message
+    print(f"after the re-enable: rms joint error {result.rms_position_error:.2e} rad "
+          f"over {result.executed_cycles} cycles")  # fmt: skip
+    assert result.rms_position_error < 5e-3
+    later = [k for k in obs.currents if k > enabled + 10]
+    assert any(any(obs.currents[k]) for k in later)
+
+
+def _shm() -> set[str]:
+    return set(os.listdir("/dev/shm"))
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _mapped_shm(pid: int) -> set[str]:
+    try:
+        maps = Path(f"/proc/{pid}/maps").read_text()
+    except OSError:
+        return set()
+    return {Path(line.split()[-1]).name for line in maps.splitlines() if "/dev/shm/" in line}
+
+
+def _running(pid: int, command: str) -> bool:
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z" and command in cmdline
+
+
+def test_sigint_on_the_main_job(start_node, tmp_path):
+    before = _shm()
+    job = start_node("wam_bringup", "run_task", "--calibration", "skip", "--disturbances",
+                     "none", "--output-dir", str(tmp_path))  # fmt: skip
+    wait_for(lambda: "executing 'approach'" in job.output() or not job.alive(),
+             "the main job to execute its first goal", 4 * WAIT)  # fmt: skip
+    assert job.alive(), job.output()
+    children = {pid: Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+                for pid in _children(job.pid)}  # fmt: skip
+    mapped = set().union(*(_mapped_shm(pid) for pid in [job.pid, *children]))
+    status = job.stop(timeout=120.0)
+    output = job.output()
+    assert status == 0, output
+    assert "Traceback" not in output, output
+    print(f"run_task exited {status} after SIGINT; {len(children)} node processes")
+    assert len(children) >= 7
+    left = [pid for pid, cmd in children.items() if _running(pid, cmd)]
+    assert not left, left
+    created = _shm() - before
+    leaked = {name for name in created & mapped if "port" not in name}
+    assert not leaked, leaked
+    (bag,) = tmp_path.glob("task-plane-*/bag")
+    messages = list(read_bag(bag))
+    print(f"bag readable: {len(messages)} messages")
+    assert messages
