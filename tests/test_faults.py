@@ -58,9 +58,9 @@ from wam_sim.scenarios import Q_PLANE, UP
 T = 1e-3
 UP_TIMEOUT = 120.0  # s for a node process to come up on a loaded machine
 WAIT = 120.0  # s for anything that takes a few hundred lockstep cycles
-STATE_TIMEOUT = 1.0  # s: controller_node's stale-input limit (wall clock)
+STATE_TIMEOUT = 3.0  # s: controller_node's stale-input limit (wall clock)
 WATCHDOG_PERIOD = 0.25 * STATE_TIMEOUT  # its check timer (controller_node: state_timeout / 4)
-COMMAND_TIMEOUT = 0.5  # s: a lockstep cycle waits this long for its torque command
+COMMAND_TIMEOUT = 1.0  # s: a lockstep cycle waits this long for its torque command
 WATCHDOG_CYCLES = 4  # consecutive missed cycles that trip the driver's watchdog
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 SENSOR_BIAS = [0.8, -0.5, 1.2, 0.02, -0.015, 0.005]  # config/wam_sim.yaml sensor_bias
@@ -167,6 +167,19 @@ class Observer:
     def q(self) -> np.ndarray:
         wait_for(lambda: self.truth, "the ground truth")
         return self.truth[self.cycle][0].copy()
+
+    def settled(self, since: int = 0, window: int = 200, tolerance: float = 1e-4) -> np.ndarray:
+        """The pose once the arm has moved less than ``tolerance`` rad over ``window`` cycles
+        (all after cycle ``since``)."""
+
+        def still() -> bool:
+            k = self.cycle
+            if k - window < since or k - window not in self.truth:
+                return False
+            return np.abs(self.truth[k][0] - self.truth[k - window][0]).max() < tolerance
+
+        wait_for(still, "the arm to come to rest")
+        return self.q()
 
     def call(self, srv_type, name: str, request, timeout: float = WAIT):
         client = self.node.create_client(srv_type, name)
@@ -347,20 +360,28 @@ def test_restarted_controller_needs_an_explicit_enable(loop, start_node):
     processes, obs = loop
     terminate(processes["controller_node"])
     wait_for(lambda: obs.message("outputs").startswith("watchdog fault"), "the watchdog fault")
+    last_old = max(obs.torques)
     restarted = start_node("wam_hybrid_control", "controller_node", "--ros-args", *CONTROLLER)
     wait_up(restarted)
-    first = max(obs.torques) + 1
-    wait_for(lambda: len([k for k in obs.torques if k >= first]) > 200, "commands again")
+    wait_for(lambda: len([k for k in obs.torques if k > last_old]) > 200, "commands again")
     # commands flow again, yet the outputs stay off: zero currents, a disabled driver
+    first = min(k for k in obs.torques if k > last_old)
     answered = [k for k in obs.currents if k >= first]
+    print(f"old controller's last command: cycle {last_old}; the restarted one's first: "
+          f"cycle {first}; {len(answered)} cycles answered with zero currents")  # fmt: skip
     assert len(answered) > 150
     assert all(not any(obs.currents[k]) for k in answered)
     assert obs.message("outputs").startswith("watchdog fault")
+    fallen = obs.settled()
     obs.enable()
     enabled = obs.cycle
-    # the unpowered arm fell onto its joint stops: back to the start pose, from within limits
+    # the restarted controller holds the pose of its first state (the arm was still falling)
+    held = obs.settled(since=enabled)
+    print(f"fallen onto the stops at {fallen.round(3)} rad; after the enable the hold moved "
+          f"the arm by {np.abs(held - fallen).max():.3f} rad to {held.round(3)}")  # fmt: skip
+    # then back to the start pose, from within the joint limits
     wam = shared_model("pawn")
-    start = np.clip(obs.q(), wam.lower, wam.upper)
+    start = np.clip(held, wam.lower, wam.upper)
     segment = min_jerk_segment("back", start, Q_PLANE, 1.5, dwell=0.1)
     future = obs.send(goal_message(segment, ContactModel(type=ContactModel.NONE)))
     result = obs.result(future)
