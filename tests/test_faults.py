@@ -438,7 +438,7 @@ def test_sigint_on_the_main_job(start_node, tmp_path):
                 for pid in _children(job.pid)}  # fmt: skip
     mapped = set().union(*(_mapped_shm(pid) for pid in [job.pid, *children]))
     status = job.stop(timeout=120.0)
-    output = job.output()
+    output = job.log_path.read_text(errors="replace")
     assert status == 0, output
     assert "Traceback" not in output, output
     print(f"run_task exited {status} after SIGINT; {len(children)} node processes")
