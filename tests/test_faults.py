@@ -41,6 +41,7 @@ from std_srvs.srv import SetBool
 from wam_bringup.bag import read_bag
 from wam_bringup.run_task import contact_model, goal_message
 from wam_bringup.scenarios import Surfaces
+from wam_bringup.system import node_set, processes
 from wam_bringup.task import hold_with_wrench, min_jerk_segment
 from wam_description import names
 from wam_description.model import shared_model
@@ -442,7 +443,7 @@ def test_sigint_on_the_main_job(start_node, tmp_path):
     assert status == 0, output
     assert "Traceback" not in output, output
     print(f"run_task exited {status} after SIGINT; {len(children)} node processes")
-    assert len(children) >= 7
+    assert len(children) == len(processes(node_set())) + 1  # the layout and bag_recorder
     left = [pid for pid, cmd in children.items() if _running(pid, cmd)]
     assert not left, left
     created = _shm() - before
