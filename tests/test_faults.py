@@ -448,6 +448,9 @@ def test_sigint_on_the_main_job(start_node, tmp_path):
     assert not left, left
     created = _shm() - before
     leaked = {name for name in created & mapped if "port" not in name}
+    left_behind = created & mapped
+    print(f"{len(mapped)} shared-memory files mapped by the job's processes; created during "
+          f"the test and still there: {sorted(left_behind)}")  # fmt: skip
     assert not leaked, leaked
     (bag,) = tmp_path.glob("task-plane-*/bag")
     messages = list(read_bag(bag))
