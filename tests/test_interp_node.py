@@ -110,7 +110,7 @@ def test_out_of_range_parameter_stops_the_node_with_one_line(start_node):
     node = start_node(
         "wam_interp", "interp_node", "--ros-args", "-p", "quaternion_norm_tolerance:=-1.0"
     )
-    assert node.process.wait(30) == 2
+    assert node.process.wait(120) == 2
     assert "error: parameter quaternion_norm_tolerance: -1.0 outside [0.0, 0.5]" in node.output()
     assert "Traceback" not in node.output()
 

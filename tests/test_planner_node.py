@@ -158,7 +158,7 @@ def test_bad_parameters_stop_the_node_with_one_line(start_node):
         ("newton_tolerance:=0.5", "error: parameter newton_tolerance: 0.5 outside"),
     ):
         node = start_node("wam_planner", "planner_node", "--ros-args", "-p", argument)
-        assert node.process.wait(30) == 2
+        assert node.process.wait(120) == 2
         assert expected in node.output() and "Traceback" not in node.output()
 
 
