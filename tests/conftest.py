@@ -140,3 +140,27 @@ class ParameterClient:
 @pytest.fixture
 def parameters(service_caller: Callable[..., Any]) -> ParameterClient:
     return ParameterClient(service_caller)
+
+
+def write_jr3_calibration(path: Path) -> Path:
+    """A JR3 calibration file with the simulator's own payload and bias (its defaults in
+    config/wam_sim.yaml and payloads.yaml), so compensation is exact without a calibration
+    run and no test reads a file another run left in ~/.ros."""
+    import yaml
+
+    from wam_description.parameters import node_defaults
+
+    bias = node_defaults("wam_sim", "sim_node")["sensor_bias"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(
+        yaml.safe_dump(
+            {"mass": 0.2, "mass_com": [0.0, 0.0, 0.00405], "bias": bias, "payload": "pawn"}
+        )
+    )
+    return path
+
+
+@pytest.fixture
+def jr3_calibration() -> Callable[[Path], Path]:
+    """:func:`write_jr3_calibration`, for tests."""
+    return write_jr3_calibration

@@ -29,7 +29,6 @@ from typing import Any
 
 import numpy as np
 import pytest
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from rclpy.action import ActionClient
@@ -64,7 +63,6 @@ WATCHDOG_PERIOD = 0.25 * STATE_TIMEOUT  # its check timer (controller_node: stat
 COMMAND_TIMEOUT = 2.0  # s: a lockstep cycle waits this long for its torque command
 WATCHDOG_CYCLES = 4  # consecutive missed cycles that trip the driver's watchdog
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-SENSOR_BIAS = [0.8, -0.5, 1.2, 0.02, -0.015, 0.005]  # config/wam_sim.yaml sensor_bias
 CONTROLLER = ("-p", f"state_timeout:={STATE_TIMEOUT}")
 SPIKE_LEAD = 12  # cycles (below the controller's stale_cycles, 20)
 
@@ -211,23 +209,13 @@ class Observer:
         assert reply.success, reply.message
 
 
-def calibration_file(path: Path) -> Path:
-    """A JR3 calibration file holding the simulator's payload and bias (exact compensation)."""
-    path.write_text(
-        yaml.safe_dump(
-            {"mass": 0.2, "mass_com": [0.0, 0.0, 0.00405], "bias": SENSOR_BIAS, "payload": "pawn"}
-        )
-    )
-    return path
-
-
 @pytest.fixture
-def loop(start_node, ros_node, tmp_path):
+def loop(start_node, ros_node, tmp_path, jr3_calibration):
     """The 1 kHz chain in lockstep, each node in a process of its own (sim_node last, as
     the main job starts it): returns (processes by executable, observer)."""
     driver = ("-p", "enable_outputs_on_start:=true", "-p", f"command_timeout:={COMMAND_TIMEOUT}",
               "-p", f"watchdog_cycles:={WATCHDOG_CYCLES}")  # fmt: skip
-    jr3 = ("-p", f"calibration_file:={calibration_file(tmp_path / 'jr3.yaml')}")
+    jr3 = ("-p", f"calibration_file:={jr3_calibration(tmp_path / 'jr3.yaml')}")
     processes = {
         "stg_driver_node": start_node("wam_drivers", "stg_driver_node", "--ros-args", *driver),
         "velocity_estimator_node": start_node("wam_drivers", "velocity_estimator_node"),
