@@ -46,8 +46,9 @@ def test_lockstep_run_is_recorded_completely(start_node, run_executable, tmp_pat
     truth = [m for m in read_bag(bag) if m.topic.endswith("ground_truth/joint_states")]
     cycles = [m.message.header.stamp.nanosec // 1_000_000 for m in truth]
     clock = [m.message.clock for m in read_bag(bag, (names.CLOCK_TOPIC,))]
-    # every integrated cycle is in the bag, in order, from the first
-    assert cycles == list(range(len(truth))) and len(truth) >= 500
+    # every integrated cycle is in the bag, in order, from the first (the example's last
+    # command may go out as it exits, so the simulator integrates 499 or 500 cycles)
+    assert cycles == list(range(len(truth))) and len(truth) >= 499
     assert np.all(np.diff([c.sec * 10**9 + c.nanosec for c in clock]) >= 0)
     assert counts[f"{namespace}/{names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC}"] == len(truth)
 

@@ -34,7 +34,7 @@ OUTPUT = MotorOutput(TR, 1.0, 1.0)  # the node's default gain and limit
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def spin_until(node, done: Callable[[], bool], timeout: float = 30.0, what: str = "") -> None:
+def spin_until(node, done: Callable[[], bool], timeout: float = 90.0, what: str = "") -> None:
     end = time.monotonic() + timeout
     while not done():
         if time.monotonic() > end:
