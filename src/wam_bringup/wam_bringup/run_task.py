@@ -121,6 +121,9 @@ class TaskClient(Node):
         try:
             if not client.wait_for_service(timeout_sec=timeout):
                 raise RuntimeError(f"service {name} is not available")
+            # a new client's first request can be answered before the server has discovered
+            # its reply reader (the reply is then lost): give discovery a moment
+            time.sleep(1.0)
             future = client.call_async(request)
             if not _wait(future, timeout):
                 raise RuntimeError(f"service {name} did not answer within {timeout} s")
