@@ -42,6 +42,13 @@ def spin_until(node, done: Callable[[], bool], timeout: float = 90.0, what: str 
         rclpy.spin_once(node, timeout_sec=0.01)
 
 
+def cycle_runs(cycles) -> list[tuple[int, int]]:
+    """The runs of consecutive cycles in ``cycles``: [(first, last), ...]."""
+    keys = sorted(cycles)
+    ends = [i for i in range(1, len(keys)) if keys[i] != keys[i - 1] + 1]
+    return [(keys[a], keys[b - 1]) for a, b in zip([0, *ends], [*ends, len(keys)], strict=True)]
+
+
 def cycle_of(stamp) -> int:
     return round(seconds(stamp) / T)
 
@@ -133,11 +140,16 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     driver = start_node(
         "wam_drivers",
         "stg_driver_node",
-        *("--ros-args", "-p", "command_timeout:=0.3", "-p", "diagnostics_period:=0.2"),
+        # a loaded CI machine may delay the test's own controller: no cycle may be missed here
+        *("--ros-args", "-p", "command_timeout:=5.0", "-p", "diagnostics_period:=0.2"),
     )
     loop = Controller(ros_node)
     spin_until(ros_node, lambda: loop.pub.get_subscription_count() > 0, what="matching")
-    spin_until(ros_node, lambda: len(loop.states) >= 20, what="joint states while disabled")
+    spin_until(
+        ros_node,
+        lambda: len(loop.states) >= 20 and len(loop.truth) >= 20,
+        what="joint states while disabled, and the ground truth",
+    )
     assert all(not any(loop.currents.get(k, [])) for k in loop.states)  # outputs start off
     assert "outputs enabled" in enable(service_caller)
     loop.hold = None  # hold where the (unpowered) arm is now
@@ -148,11 +160,16 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     spin_until(ros_node, lambda: max(loop.sent) >= clamp_from + 30, what="clamped cycles")
     loop.extra = np.zeros(4)
     last = max(loop.sent) + 20
-    spin_until(ros_node, lambda: last + 1 in loop.states and last in loop.truth, what="truth")
+    spin_until(
+        ros_node,
+        lambda: max(loop.states) > last + 1 and max(loop.truth, default=-1) > last,
+        what=f"truth beyond cycle {last} (states to {max(loop.states)}, truth to "
+        f"{max(loop.truth, default=None)})",
+    )
 
     # positions: every cycle, enabled or not, within one count per motor of the ground truth
     both = sorted(set(loop.states) & set(loop.truth))  # a loaded reader may miss some truth
-    assert len(both) >= 200, (len(loop.states), len(loop.truth))
+    assert len(both) >= 200, (cycle_runs(loop.states), cycle_runs(loop.truth))
     errors = np.array([np.subtract(loop.states[k].position, loop.truth[k].position) for k in both])
     assert np.all(np.abs(errors) < QUANTUM), np.abs(errors).max(axis=0) / QUANTUM
     print(f"position error / quantum, per joint: {np.abs(errors).max(axis=0) / QUANTUM}")
@@ -189,9 +206,24 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
         return sum(int(loop.driver.get(f"clamps.cable_limit.M{m}", 0)) for m in range(1, 5))
 
     spin_until(ros_node, lambda: clamps_reported() >= len(clamped), 10.0, "clamp counts")
+    assert loop.driver.get("missed_cycles", "0") == "0"  # every effort above answers its command
     assert loop.rejected.get("rejected_total", 0) == 0
     assert loop.driver["state"] == "enabled" and loop.level == DiagnosticStatus.OK
     assert sim.alive() and driver.alive()
+
+
+def check_watchdog_trip(watch: Observer, last: int, trips: int) -> None:
+    """Currents held from ``last`` (the last commanded cycle), zero within watchdog_cycles."""
+    after = sorted(k for k in watch.currents if k > last)
+    zero = [k for k in after if not any(watch.currents[k])]
+    assert zero, "the currents were never zeroed"
+    assert zero[0] - last <= 10, cycle_runs(after)  # within the configured watchdog cycles
+    print(f"currents zero {zero[0] - last} cycles after the last command; {len(after)} checked")
+    assert all(not any(watch.currents[k]) for k in after if k >= zero[0])  # and stay off
+    held = [k for k in after if k < zero[0]]
+    assert all(watch.currents[k] == watch.currents[held[0]] for k in held)  # codes held before
+    assert watch.level == DiagnosticStatus.ERROR and "no valid torque command" in watch.message
+    assert int(watch.driver["watchdog_trips"]) == trips
 
 
 def test_watchdog_zeroes_currents_when_the_commanding_process_dies(
@@ -206,26 +238,27 @@ def test_watchdog_zeroes_currents_when_the_commanding_process_dies(
     watch = Observer(ros_node)
     commander = start_node("wam_drivers", "pose_sequence", "--keep-enabled", "--move-time", "1.0")
     spin_until(ros_node, lambda: len(watch.commands_seen) >= 300, 60.0, "pose_sequence")
-    assert commander.stop() == 0  # the commanding process is gone
+    assert commander.stop() == 0, commander.output()  # the commanding process is gone
     spin_until(ros_node, lambda: watch.driver.get("state") == "watchdog fault", 20.0, "the trip")
-    last = max(watch.commands_seen)
-    spin_until(ros_node, lambda: len([k for k in watch.currents if k > last]) >= 200, 30.0)
-    after = sorted(k for k in watch.currents if k > last)
-    zero = [k for k in after if not any(watch.currents[k])]
-    assert zero, "the currents were never zeroed"
-    assert zero[0] - last <= 10  # within the configured watchdog cycles
-    print(f"currents zero {zero[0] - last} cycles after the last command; {len(after)} checked")
-    assert all(not any(watch.currents[k]) for k in after if k >= zero[0])  # and stay off
-    held = [k for k in after if k < zero[0]]
-    assert all(watch.currents[k] == watch.currents[held[0]] for k in held)  # codes held before
+    # The free-running arm's messages outpace this reader, which may miss the last commands:
+    # the cycle of the trip is the driver's count, the currents after it are checked here.
+    tripped = int(watch.driver["cycles"])
+    spin_until(ros_node, lambda: len([k for k in watch.currents if k > tripped]) >= 100, 30.0)
+    assert not any(any(c) for k, c in watch.currents.items() if k > tripped)
     assert watch.level == DiagnosticStatus.ERROR and "no valid torque command" in watch.message
     assert int(watch.driver["watchdog_trips"]) == 1
-    # re-enabled with a controller answering again: the arm is powered again
+
+    # Re-enabled with this test's controller in the loop (it paces the arm: nothing is missed)
     loop = Controller(ros_node)
     spin_until(ros_node, lambda: loop.pub.get_subscription_count() > 0, what="matching")
     enable(service_caller)
     resumed = max(watch.currents) + 5
     spin_until(ros_node, lambda: any(any(c) for k, c in loop.currents.items() if k > resumed))
+    spin_until(ros_node, lambda: len([k for k in loop.sent if k > resumed]) >= 100)
+    loop.active = False  # then the controller falls silent: the exact trip cycle is known
+    last = max(loop.sent)
+    spin_until(ros_node, lambda: len([k for k in loop.currents if k > last]) >= 100, 30.0)
+    check_watchdog_trip(loop, last, trips=2)
 
 
 class FakeSim(Observer):

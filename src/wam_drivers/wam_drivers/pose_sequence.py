@@ -29,13 +29,19 @@ from pathlib import Path
 import numpy as np
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from wam_description import names
 from wam_description.model import shared_model
-from wam_description.node_support import ServiceCallError, call_service, run_script, seconds
+from wam_description.node_support import (
+    LOOP_PUBLISHED,
+    ServiceCallError,
+    call_service,
+    loop_received,
+    run_script,
+    seconds,
+)
 from wam_description.rejections import InputError
 from wam_description.transmission import wam_transmission
 from wam_drivers.poses import CALIBRATION_POSES, GravityCompensatedPD, PoseSequence, parse_poses
@@ -61,12 +67,12 @@ class PoseSequenceNode(Node):
         self.segment = 0
         self.done = False
         self.command = JointTorqueCommand()
-        reliable = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
         self.publisher = self.create_publisher(
-            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, reliable
+            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, LOOP_PUBLISHED
         )
-        best_effort = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.create_subscription(JointState, names.JOINT_STATES_TOPIC, self.on_state, best_effort)
+        self.create_subscription(
+            JointState, names.JOINT_STATES_TOPIC, self.on_state, loop_received()
+        )
 
     def start(self) -> None:
         """Begin the sequence at the next joint state, from the pose the arm is in."""
