@@ -100,11 +100,14 @@ def ros_node(rclpy_context: None, namespace: str) -> Iterator[Any]:
 
 @pytest.fixture
 def service_caller(ros_node: Any) -> Callable[..., Any]:
-    """``service_caller(SrvType, name, request)`` → response, over DDS."""
+    """``service_caller(SrvType, name, request)`` → response, over DDS; retried once when no
+    answer comes (the services tested are idempotent; pass ``attempts=1`` otherwise)."""
 
-    def call(srv_type: Any, name: str, request: Any, timeout: float = 30.0) -> Any:
+    def call(
+        srv_type: Any, name: str, request: Any, timeout: float = 30.0, attempts: int = 2
+    ) -> Any:
         try:
-            return call_service(ros_node, srv_type, name, request, timeout)
+            return call_service(ros_node, srv_type, name, request, timeout, attempts=attempts)
         except ServiceCallError as err:
             pytest.fail(str(err))
 

@@ -51,7 +51,13 @@ from wam_bringup.system import default_layout, layouts, node_set, processes, rec
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
 from wam_description import names
 from wam_description.node_process import NodeProcess
-from wam_description.node_support import run_script, seconds
+from wam_description.node_support import (
+    ServiceCallError,
+    call_service,
+    poll_until_done,
+    run_script,
+    seconds,
+)
 from wam_drivers.poses import CALIBRATION_POSES
 from wam_interfaces.action import ExecuteHybridTrajectory
 from wam_interfaces.msg import ContactModel
@@ -64,6 +70,7 @@ from wam_interfaces.srv import (
 
 STARTUP_TIMEOUT = 60.0  # s for every node to come up
 CALL_TIMEOUT = 60.0  # s per service call (planning included)
+IDEMPOTENT_ATTEMPTS = 3  # tries of a call that may be repeated (see call_service)
 MIN_REAL_TIME_FACTOR = 0.02  # wall-clock limits of robot-time work assume at least this speed
 DISTURBANCES = {
     "none": SetDisturbances.Request(),
@@ -116,20 +123,21 @@ class TaskClient(Node):
             time.sleep(0.05)
         return self.state.copy()
 
-    def call(self, srv_type: Any, name: str, request: Any, timeout: float = CALL_TIMEOUT) -> Any:
-        client = self.create_client(srv_type, name)
+    def call(
+        self,
+        srv_type: Any,
+        name: str,
+        request: Any,
+        timeout: float = CALL_TIMEOUT,
+        attempts: int = IDEMPOTENT_ATTEMPTS,
+    ) -> Any:
+        """Call a service (retried ``attempts`` times: pass 1 for a non-idempotent call)."""
         try:
-            if not client.wait_for_service(timeout_sec=timeout):
-                raise RuntimeError(f"service {name} is not available")
-            # a new client's first request can be answered before the server has discovered
-            # its reply reader (the reply is then lost): give discovery a moment
-            time.sleep(1.0)
-            future = client.call_async(request)
-            if not _wait(future, timeout):
-                raise RuntimeError(f"service {name} did not answer within {timeout} s")
-            return future.result()
-        finally:
-            self.destroy_client(client)
+            return call_service(
+                self, srv_type, name, request, timeout, attempts=attempts, wait=poll_until_done
+            )
+        except ServiceCallError as err:
+            raise RuntimeError(str(err)) from None
 
     def execute(self, segment: Segment, contact: ContactModel, progress) -> Any:
         """Send ``segment`` as a goal and wait for its result, reporting progress."""
@@ -139,19 +147,12 @@ class TaskClient(Node):
         sent = self.action.send_goal_async(
             goal, feedback_callback=lambda m: progress(seconds(m.feedback.time_from_start))
         )
-        if not _wait(sent, CALL_TIMEOUT) or not sent.result().accepted:
+        if not poll_until_done(sent, CALL_TIMEOUT) or not sent.result().accepted:
             raise RuntimeError(f"the controller refused the goal '{segment.name}'")
         result = sent.result().get_result_async()
         while not result.done():  # as long as the task runs (lockstep: load-dependent)
             time.sleep(0.05)
         return result.result().result
-
-
-def _wait(future, timeout: float) -> bool:
-    deadline = time.monotonic() + timeout
-    while not future.done() and time.monotonic() < deadline:
-        time.sleep(0.01)
-    return future.done()
 
 
 def _duration(t: float) -> Duration:
@@ -293,7 +294,7 @@ class MainJob:
             request = CalibrateForceSensor.Request(min_samples=0, timeout=limit)
             done["reply"] = self.client.call(
                 CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, request,
-                timeout=limit + CALL_TIMEOUT,
+                timeout=limit + CALL_TIMEOUT, attempts=1,
             )  # fmt: skip
 
         collector = threading.Thread(target=collect, daemon=True)

@@ -16,6 +16,7 @@ from __future__ import annotations
 import signal
 import sys
 import threading
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -169,6 +170,27 @@ class ServiceCallError(RuntimeError):
     """A service did not appear, or did not answer, within its time limit."""
 
 
+REPLY_SETTLE = 0.25  # s a new client waits after its service appears, before its request
+
+
+def spin_until_done(node: Node) -> Callable[[Any, float], bool]:
+    """A reply waiter for :func:`call_service` that spins ``node`` (spun nowhere else)."""
+
+    def wait(future: Any, timeout: float) -> bool:
+        rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+        return future.done()
+
+    return wait
+
+
+def poll_until_done(future: Any, timeout: float) -> bool:
+    """A reply waiter for :func:`call_service` of a node that another thread spins."""
+    deadline = time.monotonic() + timeout
+    while not future.done() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    return future.done()
+
+
 def call_service(
     node: Node,
     srv_type: Any,
@@ -176,24 +198,41 @@ def call_service(
     request: Any,
     timeout: float,
     answer_timeout: float | None = None,
+    attempts: int = 1,
+    wait: Callable[[Any, float], bool] | None = None,
 ) -> Any:
-    """Wait up to ``timeout`` s for service ``name``, call it once, return the response.
+    """Wait up to ``timeout`` s for service ``name``, call it, return the response.
 
-    ``answer_timeout`` (default ``timeout``) bounds the wait for the reply. The node must not
-    be spinning in another executor meanwhile. Raises :class:`ServiceCallError`.
+    Each attempt uses a new client. A new client's first request can be answered before the
+    server has discovered the client's reply reader, and that reply is lost (rmw_fastrtps):
+    the client therefore waits :data:`REPLY_SETTLE` s once the service has appeared, and an
+    *idempotent* call may pass ``attempts`` > 1 to be retried when no answer came within
+    ``answer_timeout`` s (default ``timeout``). ``wait(future, timeout) -> bool`` waits for
+    the reply: by default :func:`spin_until_done` (the node must not be spinning in another
+    executor meanwhile); :func:`poll_until_done` for a node another thread spins. Raises
+    :class:`ServiceCallError` naming the service after the last attempt.
     """
     answer_timeout = timeout if answer_timeout is None else answer_timeout
-    client = node.create_client(srv_type, name)
-    try:
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise ServiceCallError(f"service {name} is not available within {timeout} s")
-        future = client.call_async(request)
-        rclpy.spin_until_future_complete(node, future, timeout_sec=answer_timeout)
-        if not future.done():
-            raise ServiceCallError(f"service {name} did not answer within {answer_timeout} s")
-        return future.result()
-    finally:
-        node.destroy_client(client)
+    wait = spin_until_done(node) if wait is None else wait
+    for attempt in range(1, attempts + 1):
+        client = node.create_client(srv_type, name)
+        try:
+            if not client.wait_for_service(timeout_sec=timeout):
+                raise ServiceCallError(f"service {name} is not available within {timeout} s")
+            time.sleep(REPLY_SETTLE)
+            future = client.call_async(request)
+            if wait(future, answer_timeout):
+                return future.result()
+        finally:
+            node.destroy_client(client)
+        if attempt < attempts:
+            node.get_logger().warning(
+                f"service {name}: no answer within {answer_timeout} s, retrying "
+                f"({attempt + 1} of {attempts})"
+            )
+    raise ServiceCallError(
+        f"service {name} did not answer within {answer_timeout} s ({attempts} attempts)"
+    )
 
 
 def publish_rejections_periodically(

@@ -145,7 +145,9 @@ def save_figure(record: list[tuple[float, list[float], list[float]]], path: Path
 def set_outputs(node: Node, on: bool, timeout: float) -> None:
     request = SetBool.Request(data=on)
     try:
-        response = call_service(node, SetBool, names.DRIVER_ENABLE_SERVICE, request, timeout)
+        response = call_service(
+            node, SetBool, names.DRIVER_ENABLE_SERVICE, request, timeout, attempts=2
+        )
     except ServiceCallError as err:
         sys.exit(f"error: {err}: start stg_driver_node")
     print(f"driver: {response.message}", flush=True)

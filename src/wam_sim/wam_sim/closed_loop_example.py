@@ -128,7 +128,9 @@ class ClosedLoop(Node):
 def reset_simulator(node: Node, timeout: float) -> None:
     request = ResetSimulation.Request(joint_positions=START.tolist())
     try:
-        response = call_service(node, ResetSimulation, names.SIM_RESET_SERVICE, request, timeout)
+        response = call_service(
+            node, ResetSimulation, names.SIM_RESET_SERVICE, request, timeout, attempts=2
+        )
     except ServiceCallError as err:
         sys.exit(f"error: {err}: start sim_node")
     if not response.success:

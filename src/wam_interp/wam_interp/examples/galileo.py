@@ -50,7 +50,12 @@ def make_request(chart: str, sample_times: np.ndarray) -> InterpolateOrientation
 def call(node, request, timeout: float) -> InterpolateOrientation.Response:
     try:
         response = call_service(
-            node, InterpolateOrientation, INTERPOLATE_ORIENTATION_SERVICE, request, timeout
+            node,
+            InterpolateOrientation,
+            INTERPOLATE_ORIENTATION_SERVICE,
+            request,
+            timeout,
+            attempts=2,  # idempotent
         )
     except ServiceCallError as err:
         sys.exit(f"galileo_example: {err} (start it with 'ros2 run wam_interp interp_node')")

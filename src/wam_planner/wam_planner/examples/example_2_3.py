@@ -86,6 +86,7 @@ def call_planner(request, timeout: float = PLAN_TIMEOUT):
             request,
             SERVICE_TIMEOUT,
             answer_timeout=timeout,
+            attempts=2,  # planning is a pure function of the request
         )
     except ServiceCallError as err:
         raise RuntimeError(f"{err} (start it with: ros2 run wam_planner planner_node)") from None
