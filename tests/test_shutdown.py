@@ -4,11 +4,15 @@ Nodes are interrupted once they are up (their interface log line appeared); exam
 tools once their main runs (``run_script`` has installed its SIGTERM handler: before that,
 during the imports, Python's own start-up is still going on), while they work or after they
 finished (status 0 either way). The list is
-read from the install tree, so a new executable is covered without touching this test.
+read from the install tree, so a new executable is covered without touching this test. The
+processes an executable started (run_task's nodes, compare_laws' run_task) must end with it.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import time
 from pathlib import Path
 
@@ -18,6 +22,7 @@ INSTALL = Path(__file__).resolve().parents[1] / "install"
 
 READY_TIMEOUT = 30.0  # s until a node has logged its interfaces
 SCRIPT_RUN_TIME = 1.0  # s an example or tool runs its main before it is interrupted
+STOP_TIMEOUT = 30.0  # s from SIGINT to exit (a tool may first stop the nodes it started)
 SIGTERM_CAUGHT = 1 << 14  # bit of signal 15 in /proc/PID/status SigCgt
 
 
@@ -72,6 +77,38 @@ def write_small_bag(path: Path) -> None:
     bag.close()
 
 
+def descendants(pid: int) -> list[int]:
+    """The processes ``pid`` started, and theirs (from /proc)."""
+    parents: dict[int, list[int]] = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except (FileNotFoundError, ProcessLookupError, IndexError):
+            continue
+        parents.setdefault(int(fields[1]), []).append(int(stat.parent.name))
+    found, todo = [], [pid]
+    while todo:
+        children = parents.get(todo.pop(), [])
+        found += children
+        todo += children
+    return found
+
+
+def left_running(pids: list[int], timeout: float = 15.0) -> list[int]:
+    """Those of ``pids`` still running after ``timeout`` s (then ended: SIGINT, SIGKILL)."""
+    deadline = time.monotonic() + timeout
+    alive = pids
+    while alive and time.monotonic() < deadline:
+        time.sleep(0.1)
+        alive = [p for p in alive if Path(f"/proc/{p}").exists()]
+    for sig in (signal.SIGINT, signal.SIGKILL):
+        for p in alive:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(p, sig)
+        time.sleep(2.0)
+    return alive
+
+
 def wait_until_up(process, is_node: bool) -> None:
     deadline = time.monotonic() + READY_TIMEOUT
     while time.monotonic() < deadline and process.alive():
@@ -101,7 +138,9 @@ def test_sigint_stops_cleanly(
         args = (*args, "--ros-args", *(a.format(tmp=tmp_path) for a in ros_args))
     process = start_node(package, executable, *args)
     wait_until_up(process, is_node)
-    status = process.stop(timeout=15.0)
+    children = descendants(process.pid)
+    status = process.stop(timeout=STOP_TIMEOUT)
     output = process.log_path.read_text(errors="replace")
     assert status == 0, output
     assert "Traceback" not in output and "FATAL" not in output, output
+    assert not left_running(children), f"processes it started outlived it:\n{output}"

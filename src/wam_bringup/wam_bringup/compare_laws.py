@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -34,9 +33,10 @@ import numpy as np
 from wam_bringup import scenarios
 from wam_bringup.launcher import workspace_install
 from wam_description.model import shared_model
-from wam_description.node_process import installed_executable
+from wam_description.node_process import NodeProcess
 from wam_description.node_support import run_script
 
+RUN_TASK_STOP_TIMEOUT = 60.0  # s for an interrupted run_task to stop its nodes
 LAWS = ("joint_space", "fisher", "operational_space")
 POSES = ("plane", "plane_stretched")
 # The plant differs from the controllers' model: heavier links (+10 … +20 %), larger rotational
@@ -68,22 +68,25 @@ def run_once(pose: str, law: str, args: argparse.Namespace, ros_args: list[str])
     """One ``run_task`` run; its summary (``completed`` False and the log tail if none)."""
     out = args.output_dir / "runs" / f"{pose}-{law}"
     command = [
-        str(installed_executable(workspace_install(), "wam_bringup", "run_task")),
         "--scenario", pose, "--law", law, "--disturbances", args.disturbances,
         "--calibration", "skip", "--duration", str(args.duration), "--output-dir", str(out),
         *(f"--sim-param={name}:={value}" for name, value in MISMATCH[args.mismatch].items()),
         *ros_args,
     ]  # fmt: skip
-    print(f"== {pose} / {law}: {' '.join(command[1:])}", flush=True)
+    print(f"== {pose} / {law}: run_task {' '.join(command)}", flush=True)
     started = time.monotonic()
-    result = subprocess.run(command, capture_output=True, text=True)
+    task = NodeProcess(workspace_install(), "wam_bringup", "run_task", command, out)
+    try:
+        returncode = task.process.wait()
+    finally:  # also on Ctrl-C: run_task is interrupted in turn and stops the nodes it started
+        task.stop(timeout=RUN_TASK_STOP_TIMEOUT)
     summaries = sorted(out.glob("task-*/summary.json"))
     summary = json.loads(summaries[-1].read_text()) if summaries else {"completed": False}
     summary["wall_time_total"] = time.monotonic() - started
-    summary["returncode"] = result.returncode
-    if result.returncode != 0:
-        summary["log_tail"] = (result.stdout + result.stderr)[-2000:]
-    print(f"   done in {summary['wall_time_total']:.0f} s, status {result.returncode}", flush=True)
+    summary["returncode"] = returncode
+    if returncode != 0:
+        summary["log_tail"] = task.output()[-2000:]
+    print(f"   done in {summary['wall_time_total']:.0f} s, status {returncode}", flush=True)
     return summary
 
 
