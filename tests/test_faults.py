@@ -35,7 +35,7 @@ from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
+from std_srvs.srv import SetBool, Trigger
 
 from wam_bringup.bag import read_bag
 from wam_bringup.run_task import contact_model, goal_message
@@ -247,11 +247,16 @@ def test_killed_estimator_aborts_goal_and_trips_the_watchdog(loop):
     killed_at = obs.cycle
     result = obs.result(future)
     assert not result.success
+    # whichever comes first: the controller's stale-state limit, or the driver's watchdog
+    # trip (the outputs go off: wam/driver/outputs_enabled)
     stale = re.search(r"stale joint state: none for ([0-9.]+) s", result.message)
-    assert stale, result.message
-    age = float(stale.group(1))
-    print(f"abort after {age:.3f} s without a state (state_timeout {STATE_TIMEOUT} s)")
-    assert STATE_TIMEOUT < age < STATE_TIMEOUT + WATCHDOG_PERIOD + 1.0  # timer jitter on load
+    if stale:
+        age = float(stale.group(1))
+        print(f"abort after {age:.3f} s without a state (state_timeout {STATE_TIMEOUT} s)")
+        assert STATE_TIMEOUT < age < STATE_TIMEOUT + WATCHDOG_PERIOD + 1.0  # timer jitter
+    else:
+        assert result.message.startswith("driver outputs off"), result.message
+        print("abort on the driver's watchdog trip, before the stale-state limit")
 
     # the driver: no command for WATCHDOG_CYCLES cycles -> fault, zero currents from then on
     wait_for(lambda: obs.message("outputs").startswith("watchdog fault"), "the watchdog fault")
@@ -363,10 +368,11 @@ def test_restarted_controller_needs_an_explicit_enable(loop, start_node):
     fallen = obs.settled()
     obs.enable()
     enabled = obs.cycle
-    # the restarted controller holds the pose of its first state (the arm was still falling)
+    # the restarted controller knew the outputs were off (latched): it holds where the arm is
     held = obs.settled(since=enabled)
     print(f"fallen onto the stops at {fallen.round(3)} rad; after the enable the hold moved "
           f"the arm by {np.abs(held - fallen).max():.3f} rad to {held.round(3)}")  # fmt: skip
+    assert np.abs(held - fallen).max() < 0.02  # held where it lay: no jump
     # then back to the start pose, from within the joint limits
     wam = shared_model("pawn")
     start = np.clip(held, wam.lower, wam.upper)
@@ -379,6 +385,31 @@ def test_restarted_controller_needs_an_explicit_enable(loop, start_node):
     assert result.rms_position_error < 5e-3
     later = [k for k in obs.currents if k > enabled + 10]
     assert any(any(obs.currents[k]) for k in later)
+
+
+def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop):
+    processes, obs = loop
+    future = obs.free_move(obs.q() + np.array([0.0, -0.3, 0.0, 0.3]), duration=3.0)
+    wait_for(lambda: sum(obs.references.values()) > 100, "the goal to run 100 cycles")
+    obs.call(Trigger, names.DRIVER_EMERGENCY_STOP_SERVICE, Trigger.Request())
+    result = obs.result(future)
+    assert not result.success and "driver outputs off" in result.message, result.message
+    fallen = obs.settled()
+    refused = obs.action.send_goal_async(
+        goal_message(
+            min_jerk_segment("up", fallen, Q_PLANE, 1.0, dwell=0.1),
+            ContactModel(type=ContactModel.NONE),
+        )
+    )
+    wait_for(refused.done, "the goal response")
+    reply = obs.result(refused.result().get_result_async())
+    assert not reply.success and "outputs are off" in reply.message, reply.message
+    obs.enable()
+    held = obs.settled(since=obs.cycle)
+    print(f"unpowered, the arm fell to {fallen.round(3)} rad; held after the enable at "
+          f"{held.round(3)} rad ({np.abs(held - fallen).max():.2e} rad away)")  # fmt: skip
+    assert np.abs(held - fallen).max() < 0.02  # no jump back to where the outputs went off
+    assert "driver outputs off" in processes["controller_node"].output()
 
 
 def _shm() -> set[str]:

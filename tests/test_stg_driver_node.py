@@ -15,11 +15,12 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from wam_description import names
 from wam_description.model import shared_model
-from wam_description.node_support import seconds
+from wam_description.node_support import LATCHED, seconds
 from wam_description.transmission import wam_transmission
 from wam_drivers.homing import Homing
 from wam_drivers.motor_output import MotorOutput, peak_currents
@@ -136,24 +137,24 @@ def enable(call, on: bool = True) -> str:
 def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     start_node, ros_node, service_caller
 ):
-    sim = start_node("wam_sim", "sim_node")
+    # The test's controller paces the loop from cycle 0 (with the outputs off the arm would
+    # run free, faster than this reader takes its messages): outputs on from the start.
+    loop = Controller(ros_node)
     driver = start_node(
         "wam_drivers",
         "stg_driver_node",
         # a loaded CI machine may delay the test's own controller: no cycle may be missed here
         *("--ros-args", "-p", "command_timeout:=5.0", "-p", "diagnostics_period:=0.2"),
+        *("-p", "enable_outputs_on_start:=true"),
     )
-    loop = Controller(ros_node)
-    spin_until(ros_node, lambda: loop.pub.get_subscription_count() > 0, what="matching")
+    states = ros_node.resolve_topic_name(names.JOINT_STATES_TOPIC)
     spin_until(
         ros_node,
-        lambda: len(loop.states) >= 20 and len(loop.truth) >= 20,
-        what="joint states while disabled, and the ground truth",
+        lambda: loop.pub.get_subscription_count() > 0 and ros_node.count_publishers(states) > 0,
+        what="matching the driver",
     )
-    assert all(not any(loop.currents.get(k, [])) for k in loop.states)  # outputs start off
-    assert "outputs enabled" in enable(service_caller)
-    loop.hold = None  # hold where the (unpowered) arm is now
-    first = max(loop.states)
+    sim = start_node("wam_sim", "sim_node")  # last: its first sample starts the loop
+    first = 0
     spin_until(ros_node, lambda: len(loop.sent) >= 700, what="700 commanded cycles")
     clamp_from = max(loop.sent) + 5
     loop.extra = np.array([120.0, 0.0, 0.0, 0.0])  # J1: 6.2 A on M1, beyond the 3.94 A cable limit
@@ -374,6 +375,31 @@ def test_bad_encoder_counts_are_rejected(start_node, ros_node):
         spin_until(ros_node, lambda counted=counted: counted in node.output(), what=counted)
     spin_until(ros_node, lambda: sim.rejected.get("rejected.encoder_counts") == 4, 10.0)
     assert sorted(sim.states)[before:] == [2]
+    assert node.alive()
+
+
+def test_outputs_start_off_until_enabled_and_their_state_is_latched(
+    start_node, ros_node, service_caller
+):
+    node, sim = start_alone(start_node, ros_node)
+    outputs: list[bool] = []
+    ros_node.create_subscription(
+        Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, lambda m: outputs.append(m.data), LATCHED
+    )
+    spin_until(ros_node, lambda: outputs, what="the latched output state")
+    assert outputs[-1] is False
+    effort = TR.joint_torques_from_currents([0.5, 0.5, 0.5, 0.5])
+    for _ in range(3):  # answered at once with zero currents; commands ignored
+        sim.sample()
+        spin_until(ros_node, lambda: sim.cycle in sim.currents)
+        sim.command(sim.cycle, effort)
+        assert not any(sim.currents[sim.cycle])
+    assert "outputs enabled" in enable(service_caller)
+    spin_until(ros_node, lambda: outputs[-1] is True, what="outputs_enabled true")
+    sim.step(effort)
+    np.testing.assert_allclose(sim.currents[sim.cycle], [0.5, 0.5, 0.5, 0.5], atol=1.3e-3)
+    service_caller(Trigger, names.DRIVER_EMERGENCY_STOP_SERVICE, Trigger.Request())
+    spin_until(ros_node, lambda: outputs[-1] is False, what="outputs_enabled false")
     assert node.alive()
 
 

@@ -18,6 +18,7 @@
   <!-- filterpy: the PyPI package (requirements/), no rosdep key. -->
   <exec_depend>python3-filterpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

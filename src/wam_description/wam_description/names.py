@@ -30,6 +30,8 @@ SIM_SET_ENVIRONMENT_SERVICE: Final = "wam_sim/set_environment"
 SIM_SET_DISTURBANCES_SERVICE: Final = "wam_sim/set_disturbances"
 DRIVER_ENABLE_SERVICE: Final = "wam/driver/enable"  # std_srvs/SetBool: motor outputs on/off
 DRIVER_EMERGENCY_STOP_SERVICE: Final = "wam/driver/emergency_stop"  # std_srvs/Trigger, latched
+# std_msgs/Bool, latched (transient local): whether the driver's motor outputs are enabled
+DRIVER_OUTPUTS_ENABLED_TOPIC: Final = "wam/driver/outputs_enabled"
 
 # --- Actions -------------------------------------------------------------------------
 EXECUTE_HYBRID_TRAJECTORY_ACTION: Final = "wam/execute_hybrid_trajectory"

@@ -24,9 +24,12 @@ applied over the cycle that ended at t_k, after clamping and DAC quantization; n
 
 Safety: the outputs start disabled unless ``enable_outputs_on_start``; services
 ``wam/driver/enable`` (``std_srvs/SetBool``) and ``wam/driver/emergency_stop``
-(``std_srvs/Trigger``, latched until re-enabled). Watchdog: ``watchdog_cycles`` consecutive
-missed cycles zero the currents; the fault is logged and reported on /diagnostics (level
-ERROR, published at once and then periodically) and the outputs stay off until re-enabled.
+(``std_srvs/Trigger``, latched until re-enabled); the output state is published on
+``wam/driver/outputs_enabled`` (``std_msgs/Bool``, latched: transient local) at each change
+and with the diagnostics, so a controller can stop driving an unpowered arm. Watchdog:
+``watchdog_cycles`` consecutive missed cycles zero the currents; the fault is logged and
+reported on /diagnostics (level ERROR, published at once and then periodically) and the
+outputs stay off until re-enabled.
 Rejected input (counted on /diagnostics, never applied): torque commands of the wrong
 length, non-finite, beyond the motors' peak torque, of a stale or future cycle; encoder
 counts of the wrong size or width, or of an old cycle; bad parameters.
@@ -43,11 +46,13 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
+    LATCHED,
     LOOP_PUBLISHED,
     log_interfaces,
     loop_received,
@@ -150,7 +155,7 @@ class StgDriverNode(Node):
         self._make_messages()
         self._make_interfaces(float(p["diagnostics_period"]))
         self._sampled_at = time.monotonic()
-        self._reported_state = self.driver.safety.state
+        self.publish_output_state()
         log_interfaces(self)
         self.get_logger().info(
             f"{p['backend']} ServoToGo Model {self.driver.card.model} at "
@@ -210,6 +215,7 @@ class StgDriverNode(Node):
         pub = self.create_publisher
         self.state_pub = pub(JointState, names.JOINT_STATES_TOPIC, PUBLISHED)
         self.diagnostics_pub = pub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, 10)
+        self.outputs_pub = pub(Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, LATCHED)
         self.create_subscription(
             JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self.on_command, RECEIVED
         )
@@ -233,7 +239,8 @@ class StgDriverNode(Node):
 
     # --- diagnostics ---------------------------------------------------------------------
     def publish_output_state(self) -> None:
-        """The output state (ERROR on a watchdog fault or emergency stop) and the counters."""
+        """The output state (ERROR on a watchdog fault or emergency stop) and the counters on
+        /diagnostics, and whether the outputs are enabled."""
         self.status.update(self.driver.status())
         safety, status = self.driver.safety, self.diagnostic
         status.level = LEVELS[safety.state]
@@ -242,6 +249,7 @@ class StgDriverNode(Node):
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.get_clock().now().to_msg()
         self.diagnostics_pub.publish(msg)
+        self.outputs_pub.publish(Bool(data=safety.state is OutputState.ENABLED))
         self._reported_state = safety.state
 
     def _report_state_change(self) -> None:

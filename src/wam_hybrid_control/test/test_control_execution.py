@@ -191,6 +191,27 @@ def test_hold_keeps_the_pose_against_gravity():
     assert controller.statistics.cycles == 0
 
 
+def test_outputs_off_end_the_goal_and_the_hold_restarts_where_the_arm_is():
+    sim = Simulator(SimulatorConfig(payload="pawn"))
+    q0 = np.array([0.3, 0.5, -0.4, 1.2])
+    sim.reset(q0)
+    controller = HybridController(WAM, settings())
+    rest = np.zeros(4)
+    controller.start(free_goal([0.0, 2.0], [q0, q0], [rest, rest], [rest, rest]))
+    drive(sim, controller, 10)
+    assert controller.set_outputs(False)  # the goal ended
+    assert not controller.active
+    for _ in range(300):  # the driver applies nothing: the arm falls
+        controller.step(sim.q, sim.v, sim.time, sim.cycle, None, None, 1e-3)
+        sim.step(np.zeros(4))
+    fallen = sim.q.copy()
+    assert np.abs(fallen - q0).max() > 0.05
+    assert not controller.set_outputs(True)
+    drive(sim, controller, 1000)
+    np.testing.assert_allclose(controller.hold_pose, fallen)  # not pulled back to q0
+    assert np.abs(sim.q - fallen).max() < 0.05  # the fall's momentum, then held
+
+
 def test_over_force_aborts_into_the_hold():
     sim, path = plane_setup()
     goal = plane_goal(path, 5.0)

@@ -27,7 +27,10 @@ wrench, on a contact force beyond ``max_force`` and on loss of contact; a runnin
 when no joint state arrived for ``state_timeout`` s (checked by a watchdog timer that only
 aborts, it computes no torque: without states there is nothing to answer, and the driver's own
 watchdog zeroes the motor currents). The safe reaction to every abort is the hold of the pose
-where it happened (gravity compensation, no desired force). Rejected and counted: joint states
+where it happened (gravity compensation, no desired force). The node follows the driver's
+``wam/driver/outputs_enabled`` (``std_msgs/Bool``, latched): when the outputs go off a running
+goal aborts ("driver outputs off"), goals are refused while they are off, and the hold restarts
+from the arm's pose when they come back. Rejected and counted: joint states
 and wrenches of the wrong size, names, frame or with non-finite values; bad goals; bad
 parameters.
 """
@@ -44,10 +47,12 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
+    LATCHED,
     LOOP_PUBLISHED,
     log_interfaces,
     loop_received,
@@ -184,6 +189,7 @@ class ControllerNode(Node):
         self.create_subscription(
             WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, self.on_wrench, RECEIVED
         )
+        self.create_subscription(Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, self.on_outputs, LATCHED)
         self.action_server = ActionServer(
             self,
             ExecuteHybridTrajectory,
@@ -333,7 +339,17 @@ class ControllerNode(Node):
             self.get_logger().warning(f"goal {status}: {message}")
         active.done.set_result((status, self._result(status == "succeeded", message)))
 
+    def on_outputs(self, msg: Bool) -> None:
+        """The driver's outputs went on or off (published at each change and periodically)."""
+        if bool(msg.data) == self.controller.outputs_enabled:
+            return
+        self.get_logger().info(f"driver outputs {'enabled' if msg.data else 'off'}")
+        if self.controller.set_outputs(msg.data):
+            self._finish("aborted", "driver outputs off; holding the pose")
+
     def _validated(self, request: Any):
+        if not self.controller.outputs_enabled:
+            raise InputError(f"the driver's outputs are off (see {names.DRIVER_ENABLE_SERVICE})")
         if self.q is None:
             raise InputError("no joint state received yet on " + names.JOINT_STATES_ESTIMATED_TOPIC)
         trajectory = request.trajectory

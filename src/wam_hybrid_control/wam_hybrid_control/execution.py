@@ -15,6 +15,9 @@ contact force exceeds ``max_force``, when contact is lost (measured normal force
 non-finite torque. The safe reaction to every abort, and the state with no goal, is the
 **hold**: the pose where it happened is held with gravity compensation (the free-motion law
 with ``hold_kp``, ``hold_kv`` about that pose, no desired force, force integral cleared).
+While the driver's outputs are off (:meth:`HybridController.set_outputs`) no goal runs and the
+hold pose follows the arm, so that the hold starts from where the unpowered arm came to rest
+when they are enabled again, instead of pulling it back to where the outputs went off.
 
 Sign convention (``wam_hybrid_control.contact``): wrenches are those the surface exerts on the
 probe; desired ones have their moment about the tip, measured ones about the base origin.
@@ -291,6 +294,7 @@ class HybridController:
         self._hold_law = JointSpaceHybridLaw(wam, self._hold_gains(), settings.torque_limit)
         self.goal: HybridGoal | None = None
         self.hold_pose: np.ndarray | None = None
+        self.outputs_enabled = True  # until the driver says otherwise
         self.statistics = ErrorStatistics()
         self._zero = np.zeros(wam.nq)
         self._zero_wrench = np.zeros(6)
@@ -328,6 +332,16 @@ class HybridController:
         self.statistics = ErrorStatistics()
         self._low_force_cycles = 0
         self._last_cycle = None
+
+    def set_outputs(self, enabled: bool) -> bool:
+        """The driver's outputs are now ``enabled`` or not; returns whether a goal was ended
+        (outputs off). Either way the hold restarts from the next state's pose."""
+        ended = self.goal is not None and not enabled
+        if ended:
+            self.goal = None
+        self.outputs_enabled = bool(enabled)
+        self.hold_pose = None
+        return ended
 
     def stop(self, q: np.ndarray | None = None) -> None:
         """End the goal (if any) and hold ``q`` (default: the last state's pose)."""
@@ -406,7 +420,7 @@ class HybridController:
         return self._hold(q, v, dt), Outcome("aborted", reason, time_from_start=elapsed)
 
     def _hold(self, q: np.ndarray, v: np.ndarray, dt: float) -> np.ndarray:
-        if self.hold_pose is None:
+        if self.hold_pose is None or not self.outputs_enabled:
             self.hold_pose = np.array(q, dtype=float)
         ref = Reference(self.hold_pose, self._zero, self._zero, self._zero_wrench)
         self.reference, self.reference_active, self.reference_in_contact = ref, False, False

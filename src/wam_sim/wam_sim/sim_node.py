@@ -48,7 +48,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped, WrenchStamped
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -56,6 +56,7 @@ from tf2_msgs.msg import TFMessage
 
 from wam_description import names
 from wam_description.node_support import (
+    LATCHED,
     LOOP_PUBLISHED,
     log_interfaces,
     loop_received,
@@ -83,12 +84,6 @@ MAX_CATCH_UP = 20  # real time: cycles integrated back-to-back in one tick at mo
 
 PUBLISHED = LOOP_PUBLISHED
 RECEIVED = loop_received()
-LATCHED = QoSProfile(
-    depth=1,
-    history=HistoryPolicy.KEEP_LAST,
-    reliability=ReliabilityPolicy.RELIABLE,
-    durability=DurabilityPolicy.TRANSIENT_LOCAL,
-)
 IMPULSES = QoSProfile(
     depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
