@@ -32,7 +32,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
 #: relative singular-value threshold of the rank detections (Eq. 4.2.8)
 RANK_TOLERANCE = 1e-9
@@ -70,8 +69,9 @@ def point_contact_basis(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
 def fill_moments(N: np.ndarray, points: np.ndarray) -> None:
     """Overwrite the moment rows of ``N`` (normals in its first three rows) with ``pᵢ × nᵢ``
     for new contact ``points``: the per-cycle update of Eq. 4.2.6."""
-    for i, point in enumerate(points):
-        N[3:, i] = pin.skew(point) @ N[:3, i]
+    normals = N[:3].T.tolist()
+    for i, ((px, py, pz), (nx, ny, nz)) in enumerate(zip(points.tolist(), normals, strict=True)):
+        N[3:, i] = (py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)  # p × n
 
 
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -117,10 +117,11 @@ def coupling(N: np.ndarray, T_prime: np.ndarray) -> float:
         n, t = N[:, 0], T_prime[:, 0]
         return abs(float(n @ t)) / math.sqrt(float(n @ n) * float(t @ t))
     if N.shape[1] == 2:  # closed-form singular values of the 2×2 (the dual contact)
-        norms = np.sqrt(
-            np.einsum("ij,ij->j", N, N)[:, None] * np.einsum("ij,ij->j", T_prime, T_prime)
-        )
-        (a, b), (c, d) = ((N.T @ T_prime) / norms).tolist()
+        (n11, _), (_, n22) = (N.T @ N).tolist()
+        (t11, _), (_, t22) = (T_prime.T @ T_prime).tolist()
+        (a, b), (c, d) = (N.T @ T_prime).tolist()
+        a, b = a / math.sqrt(n11 * t11), b / math.sqrt(n11 * t22)
+        c, d = c / math.sqrt(n22 * t11), d / math.sqrt(n22 * t22)
         frobenius, determinant = a * a + b * b + c * c + d * d, a * d - b * c
         gap = math.sqrt(max(frobenius * frobenius - 4.0 * determinant * determinant, 0.0))
         largest = math.sqrt(0.5 * (frobenius + gap))

@@ -86,6 +86,7 @@ class ForceIntegral:
     def __init__(self, ki: np.ndarray, limit: np.ndarray) -> None:
         self.ki = ki
         self.bound = np.divide(limit, ki, out=np.zeros_like(ki), where=ki > 0.0)
+        self._lower = -self.bound
         self.value = np.zeros_like(ki)
 
     def reset(self) -> None:
@@ -95,7 +96,8 @@ class ForceIntegral:
         """Integrate ``error`` over ``dt`` unless ``frozen``; returns ``K_i z``."""
         if not frozen:
             self.value += dt * error
-            np.clip(self.value, -self.bound, self.bound, out=self.value)
+            np.minimum(self.value, self.bound, out=self.value)  # np.clip costs ~10 × more
+            np.maximum(self.value, self._lower, out=self.value)
         return self.ki * self.value
 
 

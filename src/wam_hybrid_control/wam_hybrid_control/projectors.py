@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import lapack
 
 from wam_hybrid_control.contact import (
     COUPLING_TOLERANCE,
@@ -159,20 +160,37 @@ def hybrid_projectors(
     """
     q = J.shape[1]
     gram = J.T @ J
-    eigenvalues = np.linalg.eigvalsh(gram)
+    eigenvalues = lapack.dsyev(gram, compute_v=0)[0]  # ascending
     if eigenvalues[0] > GRAM_CONDITION * eigenvalues[-1]:
         Y = N.T @ J
-        X = np.linalg.solve(gram, J.T @ T0)  # J† T′₀
+        X = _solve_positive_definite(gram, J.T @ T0)  # J† T′₀
         if coupling(N, J @ X) <= COUPLING_TOLERANCE:  # J X meets T: kinematic complement,
             X = Y.T  # J† J Jᵀ N = Jᵀ N
             if coupling(N, J @ X) <= COUPLING_TOLERANCE:  # Jᵀ N singular
                 return _general_projectors(J, N, T0, fisher)
         if fisher:
-            motion = np.eye(q) - X @ np.linalg.solve(X.T @ X, X.T)
-            return motion, Y.T @ np.linalg.solve(Y @ Y.T, Y)
-        complement = X @ np.linalg.solve(Y @ X, Y)
+            motion = np.eye(q) - X @ _solve_positive_definite(X.T @ X, X.T)
+            return motion, Y.T @ _solve_positive_definite(Y @ Y.T, Y)
+        complement = X @ _solve(Y @ X, Y)
         return np.eye(q) - complement, complement.T
     return _general_projectors(J, N, T0, fisher)
+
+
+def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A⁻¹ B`` by LAPACK's LU solve (``dgesv``), without ``numpy.linalg``'s per-call cost:
+    the control cycle solves several systems of size 1 to 4."""
+    _, _, x, info = lapack.dgesv(A, B)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular {A.shape[0]}×{A.shape[0]} system")
+    return x
+
+
+def _solve_positive_definite(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A⁻¹ B`` for a symmetric positive definite ``A`` (Cholesky, LAPACK ``dposv``)."""
+    _, x, info = lapack.dposv(A, B)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"{A.shape[0]}×{A.shape[0]} system not positive definite")
+    return x
 
 
 def _general_projectors(
