@@ -32,13 +32,12 @@ from rclpy.experimental import EventsExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from wam_bringup.launcher import start_processes, stop_processes
-from wam_bringup.system import node_set, processes
+from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
+from wam_bringup.system import loop_nodes, node_set, processes
 from wam_description import names
 from wam_interfaces.msg import JointTorqueCommand
 
 PERIOD = 1e-3
-LOOP_NODES = {"stg_driver_node", "velocity_estimator_node", "jr3_node", "controller_node"}
 
 
 class Probe:
@@ -73,15 +72,19 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def measure(layout: str, timing: str, window: float, warmup: float) -> dict:
+def measure(
+    layout: str, timing: str, window: float, warmup: float, realtime: tuple[str, ...] = ()
+) -> dict:
     values = {"timing_mode": timing}
     launches = [
         p for p in processes(node_set(values, main_job=True), layout)
-        if any(n.executable in LOOP_NODES | {"sim_node"} for n in p.nodes)
+        if any(n.executable in loop_nodes() for n in p.nodes)
     ]  # fmt: skip
-    namespace = f"/bench_{os.getpid()}_{layout}_{timing}"
+    namespace = f"/bench_{os.getpid()}_{layout}_{timing}_{len(realtime)}"
     with tempfile.TemporaryDirectory() as logs:
-        started = start_processes(launches, namespace, Path(logs), 120.0, say=lambda _: None)
+        started = start_processes(
+            launches, namespace, Path(logs), 120.0, say=lambda _: None, realtime=realtime
+        )
         node = rclpy.create_node("bench_probe", namespace=namespace)
         probe = Probe(node)
         executor = EventsExecutor()
@@ -118,41 +121,62 @@ def spin(executor, seconds: float) -> None:
         executor.spin_once(timeout_sec=0.01)
 
 
+def report(name: str, r: dict) -> None:
+    p50, p99, worst = r["latency_ms"]
+    cpu = ", ".join(f"{k} {v:.0f}%" for k, v in r["cpu_percent"].items())
+    print(
+        f"{name:>28}: {r['rate']:7.0f} cycles/s (RTF {r['real_time_factor']:.2f}), "
+        f"lost {r['lost_percent']:.2f} %, state->torque p50/p99/max "
+        f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; CPU {cpu}"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--window", type=float, default=10.0, help="measured seconds per case")
     parser.add_argument("--warmup", type=float, default=3.0)
+    parser.add_argument("--realtime-priority", type=int, default=50,
+                        help="SCHED_FIFO priority of the real-time case with priority")  # fmt: skip
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    print(f"load average before: {os.getloadavg()}")
+    realtime = realtime_prefix(args.realtime_priority)
+    cases = [(layout, timing, ()) for layout in ("loop", "separate")
+             for timing in ("lockstep", "real_time")]  # fmt: skip
+    if realtime:
+        cases += [("loop", "real_time", realtime), ("separate", "real_time", realtime)]
     rclpy.init()
     results = {}
     try:
-        for layout in ("loop", "separate"):
-            for timing in ("lockstep", "real_time"):
-                results[layout, timing] = r = measure(layout, timing, args.window, args.warmup)
-                p50, p99, worst = r["latency_ms"]
-                cpu = ", ".join(f"{k} {v:.0f}%" for k, v in r["cpu_percent"].items())
-                print(
-                    f"{layout:>8} {timing:>9}: {r['rate']:7.0f} cycles/s "
-                    f"(RTF {r['real_time_factor']:.2f}), lost {r['lost_percent']:.2f} %, "
-                    f"state->torque p50/p99/max {p50:.2f}/{p99:.2f}/{worst:.2f} ms; CPU {cpu}"
-                )
+        for layout, timing, prefix in cases:
+            r = measure(layout, timing, args.window, args.warmup, prefix)
+            results[layout, timing, bool(prefix)] = r
+            report(f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}", r)
     finally:
         rclpy.shutdown()
-    for timing in ("lockstep", "real_time"):
-        loop, separate = results["loop", timing], results["separate", timing]
+    for timing, rt in (("lockstep", False), ("real_time", False), ("real_time", True)):
+        if ("loop", timing, rt) not in results:
+            continue
+        loop, separate = results["loop", timing, rt], results["separate", timing, rt]
         print(
-            f"{timing}: loop/separate rate ratio {loop['rate'] / separate['rate']:.2f}, "
+            f"{timing}{' SCHED_FIFO' if rt else ''}: loop/separate rate ratio "
+            f"{loop['rate'] / separate['rate']:.2f}, "
             f"p99 latency ratio {loop['latency_ms'][1] / separate['latency_ms'][1]:.2f}"
         )
-    lockstep = results["loop", "lockstep"]["real_time_factor"]
-    rt = results["loop", "real_time"]
-    print(
-        f"targets: lockstep RTF {lockstep:.2f} (>= 1.0); real time {rt['rate']:.0f} Hz (>= 999), "
-        f"lost {rt['lost_percent']:.2f} % (<= 0.1 with RT priority, <= 1 without), "
-        f"p99 {rt['latency_ms'][1]:.2f} ms (<= 1 with RT priority, <= 2 without), "
-        f"torque age p99 {1 + int(rt['latency_ms'][1] / (PERIOD * 1e3))} cycles (<= 2)"
-    )
+    lockstep = results["loop", "lockstep", False]["real_time_factor"]
+    print(f"targets: lockstep RTF {lockstep:.2f} (>= 1.0)")
+    for rt, (loss, p99_target) in ((True, (0.1, 1.0)), (False, (1.0, 2.0))):
+        r = results.get(("loop", "real_time", rt))
+        if r is None:
+            print("  real time with SCHED_FIFO: not permitted here (README: real-time priority)")
+            continue
+        p99 = r["latency_ms"][1]
+        print(
+            f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
+            f"(>= 999), lost {r['lost_percent']:.2f} % (<= {loss}), p99 {p99:.2f} ms "
+            f"(<= {p99_target}), torque age p99 {1 + int(p99 / (PERIOD * 1e3))} cycles (<= 2)"
+        )
+    print(f"load average after: {os.getloadavg()}")
 
 
 if __name__ == "__main__":

@@ -20,6 +20,9 @@ nodes:
 # calibration service collects readings inside its callback, which would stall the chain);
 # benchmarks/bench_system.py measures both layouts.
 layout: loop
+# The processes of these nodes form the 1 kHz loop: run_task --realtime-priority N and the
+# system benchmark start them under SCHED_FIFO priority N (chrt -f N) where permitted.
+loop_nodes: [sim_node, stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
 layouts:
   separate: {}
   loop:

@@ -7,11 +7,13 @@ executable (what ``ros2 run`` executes) and is stopped by PID (:class:`NodeProce
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
 
-from wam_bringup.system import ProcessLaunch
+from wam_bringup.system import ProcessLaunch, loop_nodes
 from wam_description.node_process import NodeProcess
 
 UP = "publishes:"  # the log line of node_support.log_interfaces, once per node
@@ -22,13 +24,37 @@ def workspace_install() -> Path:
     return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
 
 
+def realtime_permitted(priority: int) -> bool:
+    """Whether this user may run processes under SCHED_FIFO ``priority`` (``chrt -f``)."""
+    if shutil.which("chrt") is None:
+        return False
+    trial = subprocess.run(["chrt", "-f", str(priority), "true"], capture_output=True)
+    return trial.returncode == 0
+
+
+def realtime_prefix(priority: int, say: Callable[[str], None] = print) -> tuple[str, ...]:
+    """``chrt -f priority`` for the loop's processes, or nothing (with a warning) when the
+    priority is 0 or not permitted (README: granting real-time priority)."""
+    if priority <= 0:
+        return ()
+    if not realtime_permitted(priority):
+        say(f"warning: SCHED_FIFO priority {priority} not permitted (README: real-time "
+            "priority); the loop runs at normal priority")  # fmt: skip
+        return ()
+    return ("chrt", "-f", str(priority))
+
+
 def start_processes(launches: list[ProcessLaunch], namespace: str, logs: Path, timeout: float,
-                    say: Callable[[str], None] = print) -> list[NodeProcess]:  # fmt: skip
-    """Start ``launches`` in order, each in ``namespace``, waiting until all its nodes are up.
+                    say: Callable[[str], None] = print,
+                    realtime: tuple[str, ...] = ()) -> list[NodeProcess]:  # fmt: skip
+    """Start ``launches`` in order, each in ``namespace``, waiting until all its nodes are up;
+    the processes of the loop's nodes under the command prefix ``realtime``
+    (:func:`realtime_prefix`).
 
     Raises RuntimeError (after stopping what started) if one fails or is late.
     """
     install = workspace_install()
+    loop = loop_nodes()
     remap = ["-r", f"__ns:={namespace}"] if namespace != "/" else []
     started: list[NodeProcess] = []
     deadline = time.monotonic() + timeout
@@ -37,7 +63,10 @@ def start_processes(launches: list[ProcessLaunch], namespace: str, logs: Path, t
             say(f"starting {', '.join(n.executable for n in launch.nodes)}")
             overrides = launch.write_overrides(logs) if launch.shared else None
             arguments = [*launch.arguments(overrides), *remap]
-            process = NodeProcess(install, launch.package, launch.executable, arguments, logs)
+            prefix = realtime if any(n.executable in loop for n in launch.nodes) else ()
+            process = NodeProcess(
+                install, launch.package, launch.executable, arguments, logs, prefix
+            )
             started.append(process)
             while process.output().count(UP) < len(launch.nodes):
                 if not process.alive() or time.monotonic() > deadline:

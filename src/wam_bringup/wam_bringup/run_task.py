@@ -18,7 +18,8 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
 
 Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--duration S]
 [--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
-[--sim-param NAME:=VALUE ...] [--output-dir DIR]``. ``transition`` approaches the plane in
+[--layout loop|separate] [--realtime-priority N] [--sim-param NAME:=VALUE ...]
+[--output-dir DIR]``. ``transition`` approaches the plane in
 free motion, regulates force and leaves (the peak contact force is reported);
 ``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
 """
@@ -45,7 +46,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
-from wam_bringup.launcher import start_processes, stop_processes
+from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
 from wam_bringup.system import default_layout, layouts, node_set, processes, recorder_launch
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
@@ -238,7 +239,10 @@ class MainJob:
         recorder = self.processes[0]
         nodes = with_overrides(node_set(values, main_job=True), "sim_node", self.args.sim_param)
         launches = processes(nodes, self.args.layout)
-        self.processes += start_processes(launches, namespace, logs, STARTUP_TIMEOUT, self.say)
+        realtime = realtime_prefix(self.args.realtime_priority, self.say)
+        self.processes += start_processes(
+            launches, namespace, logs, STARTUP_TIMEOUT, self.say, realtime
+        )
         deadline = time.monotonic() + STARTUP_TIMEOUT
         while ALL_SUBSCRIBED not in recorder.output():
             if not recorder.alive() or time.monotonic() > deadline:
@@ -411,6 +415,9 @@ def run(argv: list[str]) -> None:
                         help="skip: keep the JR3 node's calibration (quick runs)")  # fmt: skip
     parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
                         help="process layout of config/system.yaml")  # fmt: skip
+    parser.add_argument("--realtime-priority", type=int, default=0, metavar="N",
+                        help="run the loop's processes under SCHED_FIFO priority N (chrt -f N; "
+                        "1-99, 0: normal priority) where permitted (README)")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="sim_node parameter override (repeatable), e.g. "

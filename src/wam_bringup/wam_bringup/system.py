@@ -155,6 +155,11 @@ class ProcessLaunch:
         return path
 
 
+def loop_nodes() -> set[str]:
+    """Executables of the 1 kHz loop (``loop_nodes`` of system.yaml)."""
+    return set(_document()["loop_nodes"])
+
+
 def layouts() -> dict[str, dict[str, list[str]]]:
     """Process layouts by name: group name -> the nodes (executables) sharing a process."""
     return dict(_document()["layouts"])

@@ -28,15 +28,23 @@ class NodeProcess:
     """A node running in its own process, its output captured in ``log_path``."""
 
     def __init__(
-        self, install_dir: Path, package: str, executable: str, args: list[str], log_dir: Path
+        self,
+        install_dir: Path,
+        package: str,
+        executable: str,
+        args: list[str],
+        log_dir: Path,
+        prefix: tuple[str, ...] = (),
     ) -> None:
+        """``prefix``: a command the executable runs under (e.g. ``chrt -f 50``, which execs
+        it: the PID stays the node's)."""
         self.name = f"{package}/{executable}"
         log_dir.mkdir(parents=True, exist_ok=True)
         self.log_path = log_dir / f"{package}.{executable}.{time.monotonic_ns()}.log"
         self._log = self.log_path.open("wb")
         env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         self.process = subprocess.Popen(
-            [str(installed_executable(install_dir, package, executable)), *args],
+            [*prefix, str(installed_executable(install_dir, package, executable)), *args],
             stdout=self._log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
