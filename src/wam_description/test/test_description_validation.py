@@ -5,8 +5,9 @@ import math
 import numpy as np
 import pytest
 
+from wam_description.names import JOINT_NAMES
 from wam_description.rejections import InputError
-from wam_description.validation import finite_vector, non_negative, positive
+from wam_description.validation import finite_vector, joint_vector, non_negative, positive
 
 
 def test_finite_vector_accepts_and_converts():
@@ -35,3 +36,15 @@ def test_scalar_checks():
             positive("T", bad)
     with pytest.raises(InputError, match="w: must be a finite number >= 0"):
         non_negative("w", -1e-9)
+
+
+def test_joint_vector_takes_the_wam_joints_in_order_or_unnamed():
+    names = JOINT_NAMES
+    np.testing.assert_array_equal(joint_vector("js.position", names, [1, 2, 3, 4]), [1, 2, 3, 4])
+    np.testing.assert_array_equal(joint_vector("js.position", [], [1, 2, 3, 4]), [1, 2, 3, 4])
+    with pytest.raises(InputError, match=r"js.position: joint names \[.*\], expected"):
+        joint_vector("js.position", names[::-1], [1, 2, 3, 4])
+    with pytest.raises(InputError, match=r"js\.velocity: 3 values, expected 4"):
+        joint_vector("js.velocity", names, [1, 2, 3])
+    with pytest.raises(InputError, match=r"js.velocity\[2\]: not a finite number"):
+        joint_vector("js.velocity", (), [1, 2, float("nan"), 4])

@@ -13,6 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from wam_description.names import JOINT_NAMES
 from wam_description.rejections import InputError
 
 
@@ -27,6 +28,15 @@ def finite_vector(name: str, values: Sequence[float], size: int | None = None) -
     if bad.size:
         raise InputError(f"{name}[{bad[0]}]: not a finite number ({array[bad[0]]})")
     return array
+
+
+def joint_vector(field: str, joint_names: Sequence[str], values: Sequence[float]) -> NDArray:
+    """A ``sensor_msgs/JointState`` field (``field`` names it, e.g. ``joint_states.position``)
+    as one finite value per WAM joint; ``joint_names`` (the message's ``name``) must be
+    :data:`~wam_description.names.JOINT_NAMES` or empty (then that order is meant)."""
+    if joint_names and tuple(joint_names) != JOINT_NAMES:
+        raise InputError(f"{field}: joint names {list(joint_names)}, expected {list(JOINT_NAMES)}")
+    return finite_vector(field, values, len(JOINT_NAMES))
 
 
 def positive(name: str, value: float) -> float:

@@ -62,7 +62,7 @@ from wam_description.node_support import (
 from wam_description.parameters import LiveParameters, Spec
 from wam_description.reference import gravity, payload_names
 from wam_description.rejections import InputError, RejectionCounter
-from wam_description.validation import finite_vector
+from wam_description.validation import finite_vector, joint_vector
 from wam_drivers import calibration_file
 from wam_drivers.calibration import CalibrationError, PayloadCalibrator, Stillness
 from wam_drivers.gravity_compensation import ForceCompensator, PayloadCalibration
@@ -232,11 +232,7 @@ class Jr3Node(Node):
 
     def on_joint_states(self, msg: JointState) -> None:
         try:
-            q = finite_vector("joint_states.position", msg.position, len(names.JOINT_NAMES))
-            if msg.name and tuple(msg.name) != names.JOINT_NAMES:
-                raise InputError(
-                    f"joint_states.name: {list(msg.name)}, expected {names.JOINT_NAMES}"
-                )
+            q = joint_vector("joint_states.position", msg.name, msg.position)
             stamp = seconds(msg.header.stamp)
             self.state_stamps.check("joint_states", stamp)
         except DuplicateStampError:

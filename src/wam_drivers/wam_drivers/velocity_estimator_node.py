@@ -34,7 +34,7 @@ from wam_description.node_support import (
 from wam_description.parameters import LiveParameters, Spec
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.transmission import wam_transmission
-from wam_description.validation import finite_vector
+from wam_description.validation import joint_vector
 from wam_drivers.kalman import MEASUREMENT_NOISE
 from wam_drivers.stamps import DuplicateStampError, StampOrder
 from wam_drivers.velocity_estimation import (
@@ -142,11 +142,7 @@ class VelocityEstimatorNode(Node):
 
     def on_joint_states(self, msg: JointState) -> None:
         try:
-            q = finite_vector("joint_states.position", msg.position, len(names.JOINT_NAMES))
-            if msg.name and tuple(msg.name) != names.JOINT_NAMES:
-                raise InputError(
-                    f"joint_states.name: {list(msg.name)}, expected {names.JOINT_NAMES}"
-                )
+            q = joint_vector("joint_states.position", msg.name, msg.position)
             elapsed = self.stamps.check("joint_states", seconds(msg.header.stamp))
         except DuplicateStampError:
             self.status["duplicates"] += 1

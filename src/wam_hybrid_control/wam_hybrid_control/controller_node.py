@@ -63,6 +63,7 @@ from wam_description.node_support import (
 from wam_description.parameters import LiveParameters, Spec
 from wam_description.reference import payload_names
 from wam_description.rejections import InputError, RejectionCounter
+from wam_description.validation import joint_vector
 from wam_hybrid_control.execution import (
     LAWS,
     ControllerSettings,
@@ -242,14 +243,8 @@ class ControllerNode(Node):
         self.wrench, self.wrench_cycle = wrench, self._cycle(msg.header.stamp)[1]
 
     def _state(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
-        if msg.name and list(msg.name) != list(names.JOINT_NAMES):
-            raise InputError(f"joint names {list(msg.name)} are not {list(names.JOINT_NAMES)}")
-        if len(msg.position) != 4 or len(msg.velocity) != 4:
-            raise InputError("needs 4 positions and 4 velocities")
-        q, v = np.array(msg.position, dtype=float), np.array(msg.velocity, dtype=float)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise InputError("non-finite position or velocity")
-        return q, v
+        q = joint_vector("joint_states_estimated.position", msg.name, msg.position)
+        return q, joint_vector("joint_states_estimated.velocity", msg.name, msg.velocity)
 
     def on_state(self, msg: JointState) -> None:
         try:
