@@ -123,7 +123,41 @@ def at_origin(wrench: np.ndarray, point: np.ndarray) -> np.ndarray:
     return wrench_about_origin(wrench[:3], wrench[3:], point)
 
 
-class JointSpaceHybridLaw:
+class HybridLaw:
+    """What every hybrid law here shares: gains of one size, the force integral with its
+    anti-windup, the previous desired wrench (the one the last measurement answers) and the
+    torque saturation. Subclasses implement ``set_contacts`` and ``torque``."""
+
+    def __init__(self, gains: Gains, size: int, torque_limit: np.ndarray, space: str) -> None:
+        for name in ("kp", "kv", "ki", "integral_limit"):
+            if getattr(gains, name).shape != (size,):
+                raise ValueError(f"gain {name} needs {size} {space} values")
+        self.gains = gains
+        self.torque_limit = np.asarray(torque_limit, dtype=float)
+        self.integral = ForceIntegral(gains.ki, gains.integral_limit)
+        self.saturated = False
+
+    def reset(self) -> None:
+        """Restart the force integral (before a new reference)."""
+        self.integral.reset()
+        self.saturated = False
+        self._previous_wrench = None
+
+    def previous_wrench(self, ref: Reference) -> np.ndarray:
+        """The desired wrench of the previous cycle (the measured one responds to it), and
+        remember this cycle's."""
+        previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
+        self._previous_wrench = ref.wrench
+        return previous
+
+    def saturate(self, tau: np.ndarray) -> np.ndarray:
+        """``tau`` clamped to ±``torque_limit``; sets :attr:`saturated`."""
+        limit = self.torque_limit
+        self.saturated = bool(np.any(np.abs(tau) > limit))
+        return np.clip(tau, -limit, limit) if self.saturated else tau
+
+
+class JointSpaceHybridLaw(HybridLaw):
     """Eq. 4.3.6 on the one WAM model; :meth:`torque` once per control cycle.
 
     After each call :attr:`saturated` tells whether the torque limit was hit,
@@ -142,15 +176,9 @@ class JointSpaceHybridLaw:
     ) -> None:
         if projector not in PROJECTORS:
             raise ValueError(f"projector must be one of {PROJECTORS}, got {projector!r}")
-        for name in ("kp", "kv", "ki", "integral_limit"):
-            if getattr(gains, name).shape != (wam.nq,):
-                raise ValueError(f"gain {name} needs {wam.nq} joint values")
+        super().__init__(gains, wam.nq, torque_limit, "joint")
         self.wam = wam
-        self.gains = gains
-        self.torque_limit = np.asarray(torque_limit, dtype=float)
         self.projector = projector
-        self.integral = ForceIntegral(gains.ki, gains.integral_limit)
-        self.saturated = False
         self.identity = np.eye(wam.nq)
         self.set_contacts(contacts)
 
@@ -167,12 +195,6 @@ class JointSpaceHybridLaw:
         self.acceleration = np.zeros(self.wam.nq)
         self.force_feedback = np.zeros(self.wam.nq)
         self.reset()
-
-    def reset(self) -> None:
-        """Restart the force integral (before a new reference)."""
-        self.integral.reset()
-        self.saturated = False
-        self._previous_wrench = None
 
     def projectors(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Ψ_mj, Ψ_fj)`` at the contact points of the last :meth:`ModelTerms.update`."""
@@ -195,13 +217,9 @@ class JointSpaceHybridLaw:
         else:
             Psi_m, Psi_f = self.projectors(J)
             self.motion_projector, self.force_projector = Psi_m, Psi_f
-            previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
-            self._previous_wrench = ref.wrench
             J_tip = terms.J_point.T  # Jᵀ of wrenches about the tip (ModelTerms)
-            error = J.T @ wrench - J_tip @ previous
+            error = J.T @ wrench - J_tip @ self.previous_wrench(ref)
             self.force_feedback = Psi_f @ self.integral.step(error, dt, self.saturated)
             self.acceleration = ref.a + Psi_m @ feedback
             tau = H @ self.acceleration + C - J_tip @ ref.wrench + self.force_feedback
-        limit = self.torque_limit
-        self.saturated = bool(np.any(np.abs(tau) > limit))
-        return np.clip(tau, -limit, limit) if self.saturated else tau
+        return self.saturate(tau)

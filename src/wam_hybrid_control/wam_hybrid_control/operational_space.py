@@ -29,8 +29,8 @@ from wam_hybrid_control.contact import (
     translation_complement,
 )
 from wam_hybrid_control.hybrid_law import (
-    ForceIntegral,
     Gains,
+    HybridLaw,
     PointContacts,
     Reference,
     at_origin,
@@ -43,7 +43,7 @@ from wam_hybrid_control.projectors import (
 from wam_hybrid_control.terms import ModelTerms
 
 
-class OperationalSpaceHybridLaw:
+class OperationalSpaceHybridLaw(HybridLaw):
     """Category-3 operational-space hybrid law on the one WAM model (same interface as
     :class:`~wam_hybrid_control.hybrid_law.JointSpaceHybridLaw`; :attr:`acceleration` is the
     commanded joint acceleration ``J† (â* − J̇ q̇)``)."""
@@ -55,14 +55,8 @@ class OperationalSpaceHybridLaw:
         torque_limit: np.ndarray,
         contacts: PointContacts | None = None,
     ) -> None:
-        for name in ("kp", "kv", "ki", "integral_limit"):
-            if getattr(gains, name).shape != (6,):
-                raise ValueError(f"gain {name} needs 6 task-space values")
+        super().__init__(gains, 6, torque_limit, "task-space")
         self.wam = wam
-        self.gains = gains
-        self.torque_limit = np.asarray(torque_limit, dtype=float)
-        self.integral = ForceIntegral(gains.ki, gains.integral_limit)
-        self.saturated = False
         self.set_contacts(contacts)
 
     def set_contacts(self, contacts: PointContacts | None) -> None:
@@ -72,12 +66,6 @@ class OperationalSpaceHybridLaw:
         self.desired = ModelTerms(self.wam)
         self.acceleration = np.zeros(self.wam.nq)
         self.reset()
-
-    def reset(self) -> None:
-        """Restart the force integral (before a new reference)."""
-        self.integral.reset()
-        self.saturated = False
-        self._previous_wrench = None
 
     def projectors(self, J: np.ndarray, J_pinv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(Ψ_mo, Ψ_fo)`` (Eq. 4.3.9) at the contact points of the last update."""
@@ -105,13 +93,8 @@ class OperationalSpaceHybridLaw:
         else:
             Psi_mo, Psi_fo = self.projectors(J, J_pinv)
             a_star = a_d + Psi_mo @ feedback
-            previous = ref.wrench if self._previous_wrench is None else self._previous_wrench
-            self._previous_wrench = ref.wrench
-            error = wrench - at_origin(previous, terms.position)
+            error = wrench - at_origin(self.previous_wrench(ref), terms.position)
             integral = self.integral.step(error, dt, self.saturated)
             force = -at_origin(ref.wrench, terms.position) + Psi_fo @ integral
         self.acceleration = J_pinv @ (a_star - terms.J_dot @ v)
-        tau = terms.H @ self.acceleration + terms.C + J.T @ force
-        limit = self.torque_limit
-        self.saturated = bool(np.any(np.abs(tau) > limit))
-        return np.clip(tau, -limit, limit) if self.saturated else tau
+        return self.saturate(terms.H @ self.acceleration + terms.C + J.T @ force)
