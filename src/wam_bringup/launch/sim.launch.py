@@ -1,9 +1,11 @@
-"""``ros2 launch wam_bringup sim.launch.py [payload:=…] [timing_mode:=…] [law:=…] [layout:=…]``
+"""``ros2 launch wam_bringup sim.launch.py [payload:=…] [timing_mode:=…] [law:=…] [layout:=…]
+[realtime_priority:=N]``
 
 Starts the suite's node set on the simulated WAM, the same executables with the same
 parameter files and process layout as the main job (``ros2 run wam_bringup run_task``): both
 read ``config/system.yaml`` through :mod:`wam_bringup.system`. Nodes that share a process run
 in ``wam_bringup node_container``; their overrides go in a parameter file keyed by node name.
+``realtime_priority:=N`` (1–99) runs the loop's processes under ``chrt -f N`` where permitted.
 """
 
 import tempfile
@@ -14,14 +16,19 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from wam_bringup.system import arguments, default_layout, layouts, node_set, processes
+from wam_bringup.launcher import realtime_prefix
+from wam_bringup.system import arguments, default_layout, layouts, loop_nodes, node_set, processes
 
 
 def _nodes(context):
     values = {name: LaunchConfiguration(name).perform(context) for name in arguments()}
     layout = LaunchConfiguration("layout").perform(context)
+    priority = int(LaunchConfiguration("realtime_priority").perform(context))
+    realtime = " ".join(realtime_prefix(priority))
     actions = []
     for process in processes(node_set(values), layout):
+        loop = any(n.executable in loop_nodes() for n in process.nodes)
+        prefix = {"prefix": realtime} if realtime and loop else {}
         if process.shared:
             directory = Path(tempfile.mkdtemp(prefix="wam_bringup_"))
             actions.append(
@@ -34,6 +41,7 @@ def _nodes(context):
                         str(process.write_overrides(directory)),
                     ],
                     output="screen",
+                    **prefix,
                 )
             )
         else:
@@ -45,6 +53,7 @@ def _nodes(context):
                     name=node.executable,
                     parameters=[str(node.parameter_file), node.overrides],
                     output="screen",
+                    **prefix,
                 )
             )
     return actions
@@ -66,6 +75,13 @@ def generate_launch_description():
             default_value=default_layout(),
             choices=sorted(layouts()),
             description="process layout: which nodes share a process (config/system.yaml)",
+        )
+    )
+    declared.append(
+        DeclareLaunchArgument(
+            "realtime_priority",
+            default_value="0",
+            description="SCHED_FIFO priority (1-99) of the loop's processes (chrt -f); 0: normal",
         )
     )
     return LaunchDescription([*declared, OpaqueFunction(function=_nodes)])

@@ -14,7 +14,8 @@ from typing import ClassVar
 
 import pytest
 
-from wam_bringup.system import arguments, node_set, processes
+from wam_bringup.launcher import realtime_prefix
+from wam_bringup.system import arguments, loop_nodes, node_set, processes
 from wam_description.rejections import InputError
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "sim.launch.py"
@@ -59,6 +60,7 @@ def load_launch_file():
         {},
         {"layout": "separate"},
         {"payload": "dumbbell", "timing_mode": "real_time", "law": "fisher", "layout": "loop"},
+        {"realtime_priority": "10"},
     ],
 )
 def test_launch_file_starts_the_node_set(launch_stand_ins, values):
@@ -66,16 +68,20 @@ def test_launch_file_starts_the_node_set(launch_stand_ins, values):
 
     description = load_launch_file()
     *declared, opaque = description.args[0]
-    defaults = {name: a.default for name, a in arguments().items()} | {"layout": "loop"}
+    defaults = {name: a.default for name, a in arguments().items()}
+    defaults |= {"layout": "loop", "realtime_priority": "0"}
     assert {d.args[0]: d.kwargs["default_value"] for d in declared} == defaults
     LaunchConfiguration.values = defaults | values
     launched = opaque.kwargs["function"](context=None)
-    node_values = {k: v for k, v in values.items() if k != "layout"}
+    node_values = {k: v for k, v in values.items() if k not in ("layout", "realtime_priority")}
     expected = processes(node_set(node_values), values.get("layout"))
     assert [(n.kwargs["package"], n.kwargs["executable"]) for n in launched] == [
         (p.package, p.executable) for p in expected
     ]
+    realtime = " ".join(realtime_prefix(int(values.get("realtime_priority", "0"))))
     for action, process in zip(launched, expected, strict=True):
+        loop = any(n.executable in loop_nodes() for n in process.nodes)
+        assert action.kwargs.get("prefix") == (realtime if realtime and loop else None)
         if not process.shared:
             (node,) = process.nodes
             parameter_file, overrides = action.kwargs["parameters"]
