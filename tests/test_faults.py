@@ -85,19 +85,36 @@ def wait_up(*processes) -> None:
         assert process.alive(), process.output()
 
 
+class Received(dict):
+    """A dict that the spin thread fills while the test reads it: iterating goes over a copy
+    (taken in one step under the GIL), so a reader never sees it change size."""
+
+    def __iter__(self):
+        return iter(list(super().keys()))
+
+    def keys(self):
+        return list(super().keys())
+
+    def values(self):
+        return list(super().values())
+
+    def items(self):
+        return list(super().items())
+
+
 class Observer:
     """The test's view of the loop: every torque and current command, the ground truth, the
     controller's references and /diagnostics, spun in a background thread."""
 
     def __init__(self, node) -> None:
         self.node = node
-        self.torques: dict[int, list[float]] = {}
-        self.currents: dict[int, list[float]] = {}
-        self.truth: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self.references: dict[int, bool] = {}
+        self.torques: dict[int, list[float]] = Received()
+        self.currents: dict[int, list[float]] = Received()
+        self.truth: dict[int, tuple[np.ndarray, np.ndarray]] = Received()
+        self.references: dict[int, bool] = Received()
         self.raw_stamp = -math.inf
-        self.diagnostics: dict[str, dict[str, str]] = {}
-        self.messages: dict[str, str] = {}
+        self.diagnostics: dict[str, dict[str, str]] = Received()
+        self.messages: dict[str, str] = Received()
         sub = node.create_subscription
         sub(JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self._torque, RELIABLE)
         sub(MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self._current, RELIABLE)
