@@ -112,6 +112,7 @@ class Observer:
         self.currents: dict[int, list[float]] = Received()
         self.truth: dict[int, tuple[np.ndarray, np.ndarray]] = Received()
         self.references: dict[int, bool] = Received()
+        self.reference_positions: dict[int, np.ndarray] = Received()
         self.raw_stamp = -math.inf
         self.diagnostics: dict[str, dict[str, str]] = Received()
         self.messages: dict[str, str] = Received()
@@ -154,6 +155,7 @@ class Observer:
 
     def _reference(self, msg) -> None:
         self.references[msg.cycle] = msg.active
+        self.reference_positions[msg.cycle] = np.array(msg.positions)
 
     def _raw(self, msg) -> None:
         stamp = seconds(msg.header.stamp)
@@ -409,12 +411,14 @@ def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop
     future = obs.free_move(obs.q() + np.array([0.0, -0.3, 0.0, 0.3]), duration=3.0)
     wait_for(lambda: sum(obs.references.values()) > 100, "the goal to run 100 cycles")
     obs.call(Trigger, names.DRIVER_EMERGENCY_STOP_SERVICE, Trigger.Request())
+    stopped = obs.q()
     result = obs.result(future)
     assert not result.success and "driver outputs off" in result.message, result.message
-    fallen = obs.settled()
+    # unpowered, the arm falls away from where the outputs went off
+    wait_for(lambda: np.abs(obs.q() - stopped).max() > 0.1, "the arm to fall 0.1 rad")
     refused = obs.action.send_goal_async(
         goal_message(
-            min_jerk_segment("up", fallen, Q_PLANE, 1.0, dwell=0.1),
+            min_jerk_segment("up", obs.q(), Q_PLANE, 1.0, dwell=0.1),
             ContactModel(type=ContactModel.NONE),
         )
     )
@@ -422,10 +426,20 @@ def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop
     reply = obs.result(refused.result().get_result_async())
     assert not reply.success and "outputs are off" in reply.message, reply.message
     obs.enable()
-    held = obs.settled(since=obs.cycle)
-    print(f"unpowered, the arm fell to {fallen.round(3)} rad; held after the enable at "
-          f"{held.round(3)} rad ({np.abs(held - fallen).max():.2e} rad away)")  # fmt: skip
-    assert np.abs(held - fallen).max() < 0.02  # no jump back to where the outputs went off
+    enabled = obs.cycle
+    wait_for(lambda: len([k for k in obs.reference_positions if k > enabled]) > 50, "holding")
+    after = sorted(k for k in obs.reference_positions if k > enabled)
+    # the hold target is fixed after the enable, where the arm was then, not where it stopped
+    target = obs.reference_positions[after[-1]]
+    for k in after[10:]:
+        np.testing.assert_array_equal(obs.reference_positions[k], target)
+    first = after[0]
+    lying = obs.truth[first][0] if first in obs.truth else obs.q()
+    print(f"outputs off at {stopped.round(3)} rad; held after the enable at {target.round(3)} "
+          f"rad, {np.abs(target - lying).max():.2e} rad from the arm's pose at that moment, "
+          f"{np.abs(target - stopped).max():.3f} rad from the stop pose")  # fmt: skip
+    assert np.abs(target - stopped).max() > 0.05  # no pull back to the stop pose
+    assert np.abs(target - lying).max() < 0.05
     assert "driver outputs off" in processes["controller_node"].output()
 
 
