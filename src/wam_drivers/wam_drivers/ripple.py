@@ -14,11 +14,11 @@ current levels give ``f₁`` and ``f₂`` per count by least squares (:func:`sep
 
 * Barrett's table method (:func:`hold_curve`): the steady-state torque needed to hold the
   motor at each position, in both directions, averaged (Coulomb friction changes sign with the
-  direction and cancels) and filtered (harmonics up to a limit, :func:`periodic_fit`). *Adaptation to the WAM:*
-  the motors drive links, so the holding torque is taken beyond the model's gravity (motor
-  level), and its mean over the revolution, which holds any remaining load, is removed: the
-  ripple is taken as the zero-mean part. "Unloaded" becomes "at the load the pose gives":
-  poses with different gravity loads are the current levels.
+  direction and cancels) and filtered (harmonics up to a limit, :func:`periodic_fit`).
+  *Adaptation to the WAM:* the motors drive links, so the holding torque is taken beyond the
+  model's gravity (motor level), and its mean over the revolution, which holds any remaining
+  load, is removed: the ripple is taken as the zero-mean part. "Unloaded" becomes "at the
+  load the pose gives": poses with different gravity loads are the current levels.
 * The thesis' open-loop method (:func:`acceleration_curve`, steps 2–4): a constant torque,
   the recorded position differentiated, Gaussian-filtered (``scipy.ndimage.gaussian_filter1d``),
   differentiated again and multiplied by the inertia. *Adaptation to the WAM:* the "nominal

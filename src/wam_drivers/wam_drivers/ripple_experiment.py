@@ -74,12 +74,6 @@ class ExperimentSettings:
             raise InputError(f"fraction {self.fraction} outside (0, 1]")
 
 
-@dataclass
-class Hold:
-    target: NDArray  # motor angles (rad)
-    until: float
-
-
 class MotorSpacePD:
     """``u = g_m(q) + Kp (m_d − m) − Kd ṁ̂`` per motor; ``ṁ̂`` low-passed differences."""
 
@@ -171,9 +165,9 @@ class RippleExperiment:
                 self.done = True
         return self._command
 
-    def _hold(self, m_d: NDArray, v_d: NDArray | None = None, extra: float = 0.0) -> None:
+    def _hold(self, m_d: NDArray, v_d: NDArray | None = None) -> None:
         u = self.pd.torques(self._q, self._m, m_d, np.zeros(4) if v_d is None else v_d)
-        self._command = self.tr.joint_torques(u)
+        self._command = self._limited(u)
 
     def _limited(self, u: NDArray) -> NDArray:
         limit = self.tr.motor_torque_limit
@@ -243,7 +237,7 @@ class RippleExperiment:
         return float(np.mean(angles)), float(np.mean(holds)), float(np.mean(currents))
 
     def _iterative(self, pose: NDArray, inertia: float) -> Iterator[ripple.RippleCurve]:
-        s, i = self.settings, self.motor
+        s = self.settings
         compensation = np.zeros(self.n)
         residuals: list[float] = []
         self.residuals.append(residuals)
@@ -277,7 +271,7 @@ class RippleExperiment:
         turn = 2.0 * math.pi * s.revolutions
         while abs(self._m[i] - start) < turn and self._t - t0 < s.run_time:
             u = self.pd.torques(self._q, self._m, held, np.zeros(4))
-            index = int(math.floor(self._m[i] * self.n / (2.0 * math.pi))) % self.n
+            index = math.floor(self._m[i] * self.n / (2.0 * math.pi)) % self.n
             u[i] = self.pd.gravity(self._q)[i] + torque - compensation[index]
             self._command = self._limited(u)
             yield
