@@ -27,6 +27,7 @@ setup(
             "pose_sequence = wam_drivers.pose_sequence:entry_point",
             "velocity_estimator_node = wam_drivers.velocity_estimator_node:main",
             "jr3_node = wam_drivers.jr3_node:main",
+            "identify_ripple = wam_drivers.identify_ripple:entry_point",
         ]
     },
 )

@@ -31,6 +31,11 @@ stg_driver_node:
     command_timeout: 0.1
     # Period (s) of the driver status and rejection counts on /diagnostics.
     diagnostics_period: 1.0
+    # Motor torque ripple table (thesis §C.1, written by identify_ripple) fed forward: the
+    # predicted ripple is subtracted from each command before the current clamp. Empty: off.
+    # A bad file (other motor count or counts/rev, non-finite values) is logged, counted and
+    # ignored: the driver runs uncompensated.
+    ripple_table_file: ""
 
 velocity_estimator_node:
   ros__parameters:

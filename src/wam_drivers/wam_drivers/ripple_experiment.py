@@ -43,7 +43,7 @@ class ExperimentSettings:
     """What to run; times in s, torques in N·m at the motor, angles in rad."""
 
     method: str = "table"
-    positions: int = 96  # table: hold positions per revolution
+    positions: int = 96  # table: hold positions per revolution (harmonics < positions / 2)
     step_time: float = 0.03  # table: move between positions
     settle_time: float = 0.05  # table: wait before averaging
     average_time: float = 0.05  # table: averaging window
@@ -214,7 +214,8 @@ class RippleExperiment:
                 angles.append(a), holds.append(u), currents.append(c)
             self.progress(f"  {name}: {len(angles)} positions held")
             directions.append((np.array(angles), np.array(holds), np.array(currents)))
-        return ripple.hold_curve(directions, self.n, s.harmonics)
+        resolvable = min(s.harmonics, s.positions // 2 - 1)  # what the holds can resolve
+        return ripple.hold_curve(directions, self.n, resolvable)
 
     def _step_to(self, target: NDArray) -> Iterator[None]:
         start, t0, duration = self._last_target.copy(), self._t, self.settings.step_time

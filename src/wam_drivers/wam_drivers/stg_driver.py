@@ -9,7 +9,10 @@ Per cycle ``k`` (``t_k = k T``):
    clamped and quantized). With the outputs off, cycle k is answered at once: zero codes.
 2. :meth:`StgDriver.command` applies the torque command for cycle k (validated: the cycle
    must be the one waiting for its answer; length, finite values and the motors' peak are
-   checked by :class:`~wam_drivers.motor_output.MotorOutput`) and answers the cycle.
+   checked by :class:`~wam_drivers.motor_output.MotorOutput`) and answers the cycle. With a
+   :attr:`StgDriver.ripple` table, the motor torques are first corrected by the predicted
+   torque ripple at the rotor angles of t_k (feed-forward, Eq. C.1.1:
+   :meth:`~wam_drivers.ripple.RippleTable.compensated_torques`), before the current clamp.
 3. Or :meth:`StgDriver.miss` answers cycle k without a command (timeout, or its command was
    rejected): the last codes are held, until the watchdog trips and zeroes them
    (:class:`~wam_drivers.safety.OutputSafety`).
@@ -23,6 +26,7 @@ from numpy.typing import NDArray
 from wam_description.rejections import InputError
 from wam_drivers.homing import Homing
 from wam_drivers.motor_output import MotorOutput
+from wam_drivers.ripple import RippleTable
 from wam_drivers.safety import OutputSafety
 from wam_drivers.servotogo import ServoToGoCard
 
@@ -43,6 +47,8 @@ class StgDriver:
         self.applied = np.zeros(output.size)  # joint torques of the codes last written
         self.effort = self.applied.copy()  # applied over the cycle that ended at t_k
         self.counts = {"cycles": 0, "commands_applied": 0, "ignored_while_off": 0}
+        self.ripple: RippleTable | None = None  # feed-forward ripple compensation, off if None
+        self._motor_angles = np.zeros(output.size)  # homed rotor angles at t_k (rad)
 
     # --- sampling ----------------------------------------------------------------------
     def sample(self, cycle: int) -> NDArray:
@@ -53,6 +59,8 @@ class StgDriver:
             self.miss(f"cycle {self.cycle} got no command before cycle {cycle}")
         self.card.latch_counters()
         positions = self.homing.joint_positions(self.card.read_counters())
+        if self.ripple is not None:
+            self._motor_angles = self.output.transmission.motor_positions(positions)
         self.cycle, self.answered = cycle, False
         self.effort = self.applied.copy()
         self.counts["cycles"] += 1
@@ -83,11 +91,21 @@ class StgDriver:
         except InputError as err:
             self.miss(f"invalid command: {err}")
             raise
+        if self.ripple is not None:
+            tau = self._compensated(tau)
         self._set_amplifiers(True)
         self._write(self.output.codes_for(tau))
         self.safety.command_applied()
         self.counts["commands_applied"] += 1
         return True
+
+    def _compensated(self, tau: NDArray) -> NDArray:
+        """Joint torques whose motor torques, with the predicted ripple, give ``tau``."""
+        tr = self.output.transmission
+        motor = self.ripple.compensated_torques(
+            self._motor_angles, tr.motor_torques(tau), tr.torque_constant
+        )
+        return tr.joint_torques(motor)
 
     def miss(self, why: str) -> bool:
         """Answer the waiting cycle without a command; True if the watchdog tripped."""

@@ -22,6 +22,13 @@ applied over the cycle that ended at t_k, after clamping and DAC quantization; n
 ``velocity_estimator_node`` estimates it). It takes ``wam/joint_torque_command``
 (``JointTorqueCommand``, ``cycle`` = k of the joint state it answers, i.e. stamp / T).
 
+Ripple compensation (thesis §C.1): ``ripple_table_file`` names a table of
+:mod:`wam_drivers.ripple` (written by ``identify_ripple``); the predicted ripple is subtracted
+from every command before the current clamp. Empty (default): off. A file that cannot be used
+(missing, another motor count or counts per revolution, non-finite values) is logged as an
+error and counted (``ripple_table_file``), and the driver runs uncompensated; /diagnostics
+shows ``ripple_compensation``.
+
 Safety: the outputs start disabled unless ``enable_outputs_on_start``; services
 ``wam/driver/enable`` (``std_srvs/SetBool``) and ``wam/driver/emergency_stop``
 (``std_srvs/Trigger``, latched until re-enabled). Watchdog: ``watchdog_cycles`` consecutive
@@ -35,6 +42,7 @@ counts of the wrong size or width, or of an old cycle; bad parameters.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -58,6 +66,7 @@ from wam_description.parameters import LiveParameters, Spec
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.transmission import wam_transmission
 from wam_description.validation import finite_vector
+from wam_drivers import ripple
 from wam_drivers.emulated_card import EmulatedServoToGo, SimulatedAmplifiers
 from wam_drivers.homing import Homing
 from wam_drivers.motor_output import MotorOutput
@@ -120,6 +129,11 @@ PARAMETERS: dict[str, Spec] = {
     "diagnostics_period": Spec(
         "Period (s) of the output state and counts on /diagnostics.", 0.01, 60.0, read_only=True
     ),
+    "ripple_table_file": Spec(
+        "Motor torque ripple table (identify_ripple) fed forward, thesis §C.1; empty: off. A "
+        "bad file is logged, counted and ignored (uncompensated).",
+        read_only=True,
+    ),
 }
 
 PUBLISHED = LOOP_PUBLISHED
@@ -147,6 +161,7 @@ class StgDriverNode(Node):
         self.period = float(p["control_period"])
         self.driver = self._make_driver(p.values)
         self.status: dict[str, str] = {}  # the driver's counters, for /diagnostics
+        self._load_ripple_table(str(p["ripple_table_file"]))
         self._make_messages()
         self._make_interfaces(float(p["diagnostics_period"]))
         self._sampled_at = time.monotonic()
@@ -174,6 +189,28 @@ class StgDriverNode(Node):
         output.clamps = self.driver.output.clamps
         self.driver.output = output
         self.driver.safety.watchdog_cycles = int(values["watchdog_cycles"])
+
+    def _load_ripple_table(self, path: str) -> None:
+        """Switch the ripple compensation on from ``path``; a bad file leaves it off."""
+        self.status["ripple_compensation"] = "off"
+        if not path:
+            return
+        t = self.transmission
+        try:
+            table = ripple.load(Path(path), len(t.current_limit), t.counts_per_revolution)
+        except InputError as err:
+            total = self.rejections.count("ripple_table_file")
+            self.get_logger().error(
+                f"ripple compensation off: {err} (rejected ripple_table_file, {total} so far)"
+            )
+            self.status["ripple_compensation"] = f"off (rejected {path})"
+            return
+        self.driver.ripple = table
+        self.status["ripple_compensation"] = path
+        self.get_logger().info(
+            f"ripple compensation on: {path} ({table.metadata.get('method')} method, "
+            f"{table.metadata.get('date')})"
+        )
 
     def _make_driver(self, p: dict[str, Any]) -> StgDriver:
         base = int(p["card_base_address"])
