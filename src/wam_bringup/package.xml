@@ -24,6 +24,7 @@
   <exec_depend>wam_sim</exec_depend>
   <exec_depend>wam_planner</exec_depend>
   <exec_depend>wam_interp</exec_depend>
+  <exec_depend>wam_drivers</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -27,6 +27,7 @@ setup(
             "bag_recorder = wam_bringup.recorder_node:main",
             "run_task = wam_bringup.run_task:main",
             "compare_laws = wam_bringup.compare_laws:main",
+            "compare_ripple = wam_bringup.compare_ripple:main",
             "analyze_run = wam_bringup.analysis:main",
             "node_container = wam_bringup.node_container:main",
         ]

@@ -159,7 +159,8 @@ def load(path: Path, motors: int, counts_per_revolution: int) -> RippleTable:
                 f"{counts_per_revolution}"
             )
     except (InputError, ValueError, TypeError) as err:
-        raise InputError(f"ripple table {path}: {err}") from None
+        reason = str(err).removeprefix("ripple table: ")
+        raise InputError(f"ripple table {path}: {reason}") from None
     return table
 
 
