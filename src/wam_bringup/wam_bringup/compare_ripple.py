@@ -25,12 +25,12 @@ import time
 from pathlib import Path
 
 import numpy as np
+from ament_index_python.packages import get_package_prefix
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
-from wam_bringup.launcher import workspace_install
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_process import NodeProcess
@@ -104,7 +104,7 @@ class SlowTracking(Node):
 
 def run_configuration(label: str, table: str, args, ros_args: list[str]) -> dict:
     """Start sim_node (ripple on) and stg_driver_node (table or none), track, stop."""
-    install, logs = workspace_install(), args.output_dir / "logs"
+    install, logs = Path(get_package_prefix("wam_sim")).parent, args.output_dir / "logs"
     ros_args = ros_args or ["--ros-args"]
     sim = NodeProcess(install, "wam_sim", "sim_node",
                       [*ros_args, "-p", "disturbances.torque_ripple:=true"], logs)  # fmt: skip
