@@ -4,9 +4,10 @@ For each configuration — compensation off, and one per ``--tables LABEL=FILE``
 ``identify_ripple``: e.g. ``table=ripple_table.npz iterative=ripple_iterative.npz``) — it starts
 ``sim_node`` with its ripple model on (Eq. C.1.1; Coulomb and viscous friction on as by
 default) and ``stg_driver_node`` with ``ripple_table_file`` set, then tracks a slow sinusoid on
-every joint (``q_d = q₀ + A sin(2π f t)``, the gravity-compensated PD of
+every joint (``q_d = q₀ + A (1 − cos 2π f t)``, from rest, the gravity-compensated PD of
 :mod:`wam_drivers.poses`), measured by the driver's encoder-derived joint angles. It prints a
-table of RMS and max joint tracking errors per configuration and saves ``comparison.json``,
+table of RMS and max joint tracking errors per configuration (``--baseline``: also with
+the simulator's ripple off, the floor compensation could reach) and saves ``comparison.json``,
 ``tracking.png`` (errors over time) and, for the tables, ``tables.png`` (the identified ripple
 per motor, like Fig. C.1b) and ``convergence.png`` (the iterative residuals, like Fig. C.2b).
 The §4.4 task with compensation is not part of this script (not done).
@@ -79,7 +80,8 @@ class SlowTracking(Node):
             )
         w = 2.0 * math.pi * self.frequency
         tau = t - MOVE_TIME - SETTLE_TIME
-        return START + self.amplitude * math.sin(w * tau), self.amplitude * w * math.cos(w * tau)
+        a = self.amplitude
+        return START + a * (1.0 - math.cos(w * tau)), a * w * math.sin(w * tau)
 
     def on_state(self, msg: JointState) -> None:
         if self.done or len(msg.position) != 4:
@@ -102,12 +104,14 @@ class SlowTracking(Node):
         self.pub.publish(self.command)
 
 
-def run_configuration(label: str, table: str, args, ros_args: list[str]) -> dict:
-    """Start sim_node (ripple on) and stg_driver_node (table or none), track, stop."""
+def run_configuration(
+    label: str, table: str, args, ros_args: list[str], ripple_on: bool = True
+) -> dict:
+    """Start sim_node (ripple on or off) and stg_driver_node (table or none), track, stop."""
     install, logs = Path(get_package_prefix("wam_sim")).parent, args.output_dir / "logs"
     ros_args = ros_args or ["--ros-args"]
-    sim = NodeProcess(install, "wam_sim", "sim_node",
-                      [*ros_args, "-p", "disturbances.torque_ripple:=true"], logs)  # fmt: skip
+    ripple_arg = f"disturbances.torque_ripple:={str(ripple_on).lower()}"
+    sim = NodeProcess(install, "wam_sim", "sim_node", [*ros_args, "-p", ripple_arg], logs)
     table_args = ["-p", f"ripple_table_file:={table}"] if table else []
     driver = NodeProcess(install, "wam_drivers", "stg_driver_node",
                          [*ros_args, *table_args, "-p", "command_timeout:=5.0"], logs)  # fmt: skip
@@ -135,6 +139,7 @@ def run_configuration(label: str, table: str, args, ros_args: list[str]) -> dict
         "configuration": label,
         "table": table,
         "compensated": compensated,
+        "ripple": ripple_on,
         "rms_error_mrad": (np.sqrt(np.mean(errors**2, axis=0)) * 1e3).tolist(),
         "max_error_mrad": (np.abs(errors).max(axis=0) * 1e3).tolist(),
         "rms_total_mrad": float(np.sqrt(np.mean(errors**2)) * 1e3),
@@ -144,15 +149,15 @@ def run_configuration(label: str, table: str, args, ros_args: list[str]) -> dict
 
 def markdown(rows: list[dict]) -> str:
     lines = [
-        "| configuration | compensated | RMS error J1..J4 (mrad) | max error J1..J4 (mrad) | "
-        "RMS all (mrad) |",
-        "|---|---|---|---|---|",
+        "| configuration | sim ripple | compensated | RMS error J1..J4 (mrad) | "
+        "max error J1..J4 (mrad) | RMS all (mrad) |",
+        "|---|---|---|---|---|---|",
     ]
     for r in rows:
         rms_j = " ".join(f"{v:.3f}" for v in r["rms_error_mrad"])
         max_j = " ".join(f"{v:.3f}" for v in r["max_error_mrad"])
         lines.append(
-            f"| {r['configuration']} | {r['compensated']} | {rms_j} | {max_j} | "
+            f"| {r['configuration']} | {r['ripple']} | {r['compensated']} | {rms_j} | {max_j} | "
             f"{r['rms_total_mrad']:.3f} |"
         )
     return "\n".join(lines) + "\n"
@@ -212,6 +217,8 @@ def run(argv: list[str], ros_args: list[str]) -> None:
     parser.add_argument("--duration", type=float, default=4.0, help="s of tracking")
     parser.add_argument("--frequency", type=float, default=0.25, help="Hz of the sinusoid")
     parser.add_argument("--amplitude", type=float, nargs=4, default=[0.15, 0.1, 0.1, 0.15])
+    parser.add_argument("--baseline", action="store_true",
+                        help="also run with the simulator's ripple off (the floor)")  # fmt: skip
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock s per run")
     parser.add_argument("--output-dir", type=Path, default=None,
                         help="default: runs/ripple-<time>")  # fmt: skip
@@ -225,6 +232,8 @@ def run(argv: list[str], ros_args: list[str]) -> None:
     args.output_dir = args.output_dir or Path(time.strftime("runs/ripple-%Y%m%d-%H%M%S"))
     args.output_dir.mkdir(parents=True, exist_ok=True)
     rows = [run_configuration("off", "", args, ros_args)]
+    if args.baseline:
+        rows.append(run_configuration("no ripple", "", args, ros_args, ripple_on=False))
     rows += [run_configuration(label, path, args, ros_args) for label, path in tables.items()]
     summary = [{k: v for k, v in r.items() if k not in ("times", "errors")} for r in rows]
     settings = {"duration": args.duration, "frequency": args.frequency,

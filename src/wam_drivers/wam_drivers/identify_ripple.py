@@ -141,6 +141,7 @@ def save_tables(node: IdentifyRippleNode, args: argparse.Namespace) -> list[Path
                 "fluctuation_identified": bool(np.any(f1[motor] != 0.0)),
                 "ripple_rms": [ripple.rms(c.ripple) for c in e.curves],
                 "residual_rms": e.residuals,
+                "constant_torques": e.torques,
             }
         settings = dataclasses.asdict(ExperimentSettings(method=method, **node.settings))
         metadata = {"method": method, "parameters": settings, "identified": motors}

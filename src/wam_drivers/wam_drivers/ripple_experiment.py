@@ -14,8 +14,9 @@ forced to be kept fixed"). The PD gains follow from the motor-space inertia
   (:func:`wam_drivers.ripple.hold_curve`).
 * ``iterative`` (the thesis): at each load pose, per iteration, the motor is driven open loop
   with ``+torque`` then ``−torque`` (plus gravity, minus the compensation so far) for
-  ``revolutions`` turns or ``run_time`` s, then stopped by the PD; after each iteration the
-  residual ripple is identified (:func:`wam_drivers.ripple.acceleration_curve`) and a
+  ``revolutions`` turns, then stopped by the PD (``torque`` is raised by half until friction
+  no longer stalls the motor within ``run_time``: M2 and M3 each move two joints); after each
+  iteration the residual ripple is identified (:func:`wam_drivers.ripple.acceleration_curve`) and a
   ``fraction`` of it fed forward (step 5).
 
 Only the driver's measurements are used: encoder-derived joint angles and the applied
@@ -36,6 +37,8 @@ from wam_description.rejections import InputError
 from wam_description.transmission import Transmission
 from wam_drivers import ripple
 from wam_drivers.poses import minimum_jerk
+
+TORQUE_STEPS = 8  # iterative: trials of the constant torque, each 1.5 times the last
 
 
 @dataclass(frozen=True)
@@ -142,6 +145,7 @@ class RippleExperiment:
         self.n = transmission.counts_per_revolution
         self.curves: list[ripple.RippleCurve] = []  # one per pose, final
         self.residuals: list[list[float]] = []  # iterative: RMS residual per pose, iteration
+        self.torques: list[float] = []  # iterative: the constant torque used per pose
         self.done = False
         self._script: Iterator[None] | None = None
         self._t = 0.0
@@ -242,12 +246,17 @@ class RippleExperiment:
         compensation = np.zeros(self.n)
         residuals: list[float] = []
         self.residuals.append(residuals)
+        torque = yield from self._constant_torque(pose)
+        self.torques.append(torque)
         curve = None
         for k in range(s.iterations):
             runs = []
             for sign in (1.0, -1.0):
-                runs.append((yield from self._open_loop(sign * s.torque, compensation)))
+                run = yield from self._open_loop(sign * torque, compensation)
                 yield from self._stop()
+                if run is None:
+                    raise InputError(f"M{self.motor + 1} stalled with {sign * torque:.4g} N·m")
+                runs.append(run)
             curve = ripple.acceleration_curve(
                 runs, inertia, self.n, s.velocity_sigma, s.trend_sigma, s.harmonics
             )
@@ -261,16 +270,34 @@ class RippleExperiment:
             self._last_target = self._m.copy()
         return ripple.RippleCurve(compensation, curve.current)
 
+    def _constant_torque(self, pose: NDArray) -> Iterator[float]:
+        """The constant torque of step 2: ``settings.torque``, raised by half while friction
+        stalls the motor (a trial run, the arm moved back to the pose after each stall)."""
+        torque = self.settings.torque
+        for _ in range(TORQUE_STEPS):
+            run = yield from self._open_loop(torque, np.zeros(self.n))
+            yield from self._stop()
+            yield from self._move_to(pose)
+            self.pd.tune(pose)
+            if run is not None:
+                return torque
+            self.progress(f"  M{self.motor + 1} stalled with {torque:.4g} N·m: raised by half")
+            torque *= 1.5
+        raise InputError(f"M{self.motor + 1} still stalls with {torque / 1.5:.4g} N·m")
+
     def _open_loop(
         self, torque: float, compensation: NDArray
-    ) -> Iterator[tuple[NDArray, NDArray, NDArray]]:
-        """Step 2: motor i driven by ``torque`` beyond gravity, minus the compensation."""
+    ) -> Iterator[tuple[NDArray, NDArray, NDArray] | None]:
+        """Step 2: motor i driven by ``torque`` beyond gravity, minus the compensation, for
+        ``revolutions`` turns; None if it has not turned them within ``run_time`` (stalled)."""
         s, i = self.settings, self.motor
         held = self._m.copy()
         start, t0 = self._m[i], self._t
         times, angles, currents = [], [], []
         turn = 2.0 * math.pi * s.revolutions
-        while abs(self._m[i] - start) < turn and self._t - t0 < s.run_time:
+        while abs(self._m[i] - start) < turn:
+            if self._t - t0 >= s.run_time:
+                return None
             u = self.pd.torques(self._q, self._m, held, np.zeros(4))
             index = math.floor(self._m[i] * self.n / (2.0 * math.pi)) % self.n
             u[i] = self.pd.gravity(self._q)[i] + torque - compensation[index]
@@ -279,11 +306,6 @@ class RippleExperiment:
             times.append(self._t)
             angles.append(self._m[i])
             currents.append(self.tr.motor_torques(self._effort)[i] / self.tr.torque_constant)
-        if self._t - t0 >= s.run_time and abs(self._m[i] - start) < 2.0 * math.pi:
-            raise InputError(
-                f"M{i + 1} turned {abs(self._m[i] - start) / (2 * math.pi):.2f} revolutions in "
-                f"{s.run_time} s with {torque} N·m: raise the torque (friction holds it)"
-            )
         return np.array(times), np.array(angles), np.array(currents)
 
     def _stop(self) -> Iterator[None]:
