@@ -111,12 +111,16 @@ def run_configuration(
     install, logs = Path(get_package_prefix("wam_sim")).parent, args.output_dir / "logs"
     ros_args = ros_args or ["--ros-args"]
     ripple_arg = f"disturbances.torque_ripple:={str(ripple_on).lower()}"
-    sim = NodeProcess(install, "wam_sim", "sim_node", [*ros_args, "-p", ripple_arg], logs)
     table_args = ["-p", f"ripple_table_file:={table}"] if table else []
-    driver = NodeProcess(install, "wam_drivers", "stg_driver_node",
-                         [*ros_args, *table_args, "-p", "command_timeout:=5.0"], logs)  # fmt: skip
     node = SlowTracking(np.asarray(args.amplitude), args.frequency, args.duration)
+    processes: list[NodeProcess] = []
     try:
+        processes.append(
+            NodeProcess(install, "wam_sim", "sim_node", [*ros_args, "-p", ripple_arg], logs)
+        )
+        driver_args = [*ros_args, *table_args, "-p", "command_timeout:=5.0"]
+        driver = NodeProcess(install, "wam_drivers", "stg_driver_node", driver_args, logs)
+        processes.append(driver)
         response = call_service(node, SetBool, names.DRIVER_ENABLE_SERVICE,
                                 SetBool.Request(data=True), 60.0)  # fmt: skip
         print(f"== {label}: driver {response.message}", flush=True)
@@ -132,8 +136,8 @@ def run_configuration(
         compensated = "ripple compensation on" in driver.output()
     finally:
         node.destroy_node()
-        driver.stop()
-        sim.stop()
+        for process in reversed(processes):  # also when interrupted: no node outlives us
+            process.stop()
     errors = np.array(node.errors)
     row = {
         "configuration": label,
