@@ -10,10 +10,12 @@ table of RMS and max joint tracking errors per configuration (``--baseline``: al
 the simulator's ripple off, the floor compensation could reach) and saves ``comparison.json``,
 ``tracking.png`` (errors over time) and, for the tables, ``tables.png`` (the identified ripple
 per motor, like Fig. C.1b) and ``convergence.png`` (the iterative residuals, like Fig. C.2b).
-The §4.4 task with compensation is not part of this script (not done).
+With ``--task`` it also runs the §4.4 task (``run_task --scenario plane --disturbances all
+--calibration skip``, the driver's ``ripple_table_file`` set through ``--driver-param``) per
+configuration and tabulates its RMS joint and force errors (``task.md``).
 
 Usage: ``compare_ripple [--tables LABEL=FILE ...] [--duration S] [--frequency HZ]``
-``[--amplitude RAD RAD RAD RAD] [--output-dir DIR]``.
+``[--amplitude RAD RAD RAD RAD] [--baseline] [--task] [--output-dir DIR]``.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
+from wam_bringup import compare_laws
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_process import NodeProcess
@@ -151,6 +154,41 @@ def run_configuration(
     return row | {"times": node.times, "errors": errors.tolist()}
 
 
+def run_task(label: str, table: str, args, ros_args: list[str]) -> dict:
+    """The §4.4 task (one ``run_task`` process) with the driver's table; its numbers."""
+    out = args.output_dir / "task" / label.replace(" ", "_")
+    command = [
+        "--scenario", "plane", "--disturbances", "all", "--calibration", "skip",
+        "--duration", str(args.task_duration), "--output-dir", str(out),
+        *([f"--driver-param=ripple_table_file:={table}"] if table else []), *ros_args,
+    ]  # fmt: skip
+    print(f"== task, {label}: run_task {' '.join(command)}", flush=True)
+    install = Path(get_package_prefix("wam_bringup")).parent
+    task = NodeProcess(install, "wam_bringup", "run_task", command, out)
+    try:
+        task.process.wait()
+    finally:  # also on Ctrl-C: run_task is interrupted in turn and stops its nodes
+        task.stop(timeout=60.0)
+    summaries = sorted(out.glob("task-*/summary.json"))
+    summary = json.loads(summaries[-1].read_text()) if summaries else {"completed": False}
+    return {"configuration": label} | compare_laws.row("plane", "joint_space", summary)
+
+
+def task_markdown(rows: list[dict]) -> str:
+    lines = [
+        "| configuration | completed | RMS joint error (mrad) | in contact: RMS joint error "
+        "(mrad) | RMS force error (N) | max force error (N) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['configuration']} | {r['completed']} | {r['rms_joint_error_mrad']:.3f} | "
+            f"{r['contact_rms_joint_error_mrad']:.3f} | {r['rms_force_error']:.3f} | "
+            f"{r['max_force_error']:.3f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
 def markdown(rows: list[dict]) -> str:
     lines = [
         "| configuration | sim ripple | compensated | RMS error J1..J4 (mrad) | "
@@ -223,6 +261,8 @@ def run(argv: list[str], ros_args: list[str]) -> None:
     parser.add_argument("--amplitude", type=float, nargs=4, default=[0.15, 0.1, 0.1, 0.15])
     parser.add_argument("--baseline", action="store_true",
                         help="also run with the simulator's ripple off (the floor)")  # fmt: skip
+    parser.add_argument("--task", action="store_true", help="also run the §4.4 task")
+    parser.add_argument("--task-duration", type=float, default=4.0, help="task motion (s)")
     parser.add_argument("--timeout", type=float, default=300.0, help="wall-clock s per run")
     parser.add_argument("--output-dir", type=Path, default=None,
                         help="default: runs/ripple-<time>")  # fmt: skip
@@ -249,6 +289,14 @@ def run(argv: list[str], ros_args: list[str]) -> None:
     (args.output_dir / "comparison.md").write_text(table)
     save_figures(rows, tables, args.output_dir)
     print(table)
+    if args.task:
+        configurations = {"off": "", **tables}
+        task_rows = [
+            run_task(label, path, args, ros_args) for label, path in configurations.items()
+        ]
+        (args.output_dir / "task.json").write_text(json.dumps(task_rows, indent=2))
+        (args.output_dir / "task.md").write_text(task_markdown(task_rows))
+        print(task_markdown(task_rows))
     print(f"written: {args.output_dir}/comparison.json, comparison.md, tracking.png")
 
 

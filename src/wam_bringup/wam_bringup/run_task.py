@@ -18,9 +18,9 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
 
 Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--duration S]
 [--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
-[--sim-param NAME:=VALUE ...] [--output-dir DIR]``. ``transition`` approaches the plane in
-free motion, regulates force and leaves (the peak contact force is reported);
-``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
+[--sim-param NAME:=VALUE ...] [--driver-param NAME:=VALUE ...] [--output-dir DIR]``.
+``transition`` approaches the plane in free motion, regulates force and leaves (the peak
+contact force is reported); ``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
 """
 
 from __future__ import annotations
@@ -237,6 +237,7 @@ class MainJob:
         )
         recorder = self.processes[0]
         nodes = with_overrides(node_set(values, main_job=True), "sim_node", self.args.sim_param)
+        nodes = with_overrides(nodes, "stg_driver_node", self.args.driver_param, "--driver-param")
         launches = processes(nodes, self.args.layout)
         self.processes += start_processes(launches, namespace, logs, STARTUP_TIMEOUT, self.say)
         deadline = time.monotonic() + STARTUP_TIMEOUT
@@ -385,15 +386,18 @@ class MainJob:
         return self.summary
 
 
-def with_overrides(nodes: list, executable: str, assignments: list[str]) -> list:
-    """``nodes`` with ``NAME:=VALUE`` parameter ``assignments`` added to ``executable``'s
-    overrides (as ``-p NAME:=VALUE`` would set them; read-only ones such as
-    ``model_mismatch.*`` need this, set before the node starts)."""
+def with_overrides(
+    nodes: list, executable: str, assignments: list[str], option: str = "--sim-param"
+) -> list:
+    """``nodes`` with ``NAME:=VALUE`` parameter ``assignments`` (of command-line ``option``)
+    added to ``executable``'s overrides (as ``-p NAME:=VALUE`` would set them; read-only ones
+    such as ``model_mismatch.*`` or ``ripple_table_file`` need this, set before the node
+    starts)."""
     extra = {}
     for assignment in assignments:
         name, sep, value = assignment.partition(":=")
         if not sep or not name:
-            raise SystemExit(f"--sim-param {assignment!r}: use NAME:=VALUE")
+            raise SystemExit(f"{option} {assignment!r}: use NAME:=VALUE")
         extra[name] = value
     return [replace(n, overrides={**n.overrides, **extra}) if n.executable == executable else n
             for n in nodes]  # fmt: skip
@@ -415,6 +419,9 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="sim_node parameter override (repeatable), e.g. "
                         "model_mismatch.link_mass_scale:=[1.1,1.1,1.2,1.2]")  # fmt: skip
+    parser.add_argument("--driver-param", action="append", default=[], metavar="NAME:=VALUE",
+                        help="stg_driver_node parameter override (repeatable), e.g. "
+                        "ripple_table_file:=ripple_table.npz")  # fmt: skip
     args = parser.parse_args(argv)
     run_dir = args.output_dir / time.strftime(f"task-{args.scenario}-%Y%m%d-%H%M%S")
     (run_dir / "logs").mkdir(parents=True)
