@@ -20,7 +20,8 @@ Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--
 [--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
 [--sim-param NAME:=VALUE ...] [--driver-param NAME:=VALUE ...] [--output-dir DIR]``.
 ``transition`` approaches the plane in free motion, regulates force and leaves (the peak
-contact force is reported); ``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
+contact force is reported); ``plane_stretched`` is the plane task with the arm stretched
+out (ill-conditioned H).
 """
 
 from __future__ import annotations
