@@ -220,3 +220,28 @@ def test_dev_port_backend_reads_and_writes_bytes_at_port_offsets(tmp_path):
     io.close()
     with pytest.raises(PortAccessError, match="CAP_SYS_RAWIO"):
         DevPort(str(tmp_path / "missing"))
+
+
+def test_ripple_table_cancels_the_predicted_ripple_before_the_clamp():
+    """With a table, the currents written make K_t I + f₁(θ) I + f₂(θ) the commanded motor
+    torque at the homed rotor angles (Eq. C.1.1), within DAC resolution; clamps still act."""
+    from wam_drivers.ripple import RippleTable
+
+    n = TR.counts_per_revolution
+    theta = (np.arange(n) + 0.5) * TR.radians_per_count
+    f1 = np.tile(TR.torque_constant * 0.04 * np.sin(6 * theta), (4, 1))
+    f2 = np.tile(0.005 * np.sin(24 * theta), (4, 1))
+    rng = np.random.default_rng(5)
+    driver, emulator, amplifiers = make_driver()
+    driver.ripple = RippleTable(f1, f2, {"method": "table"})
+    step = driver.output.gain * VOLTS_PER_CODE * TR.torque_constant  # N·m per code
+    for k in range(20):
+        q = HOME + rng.normal(scale=0.05, size=4)
+        tau = rng.normal(scale=[5.0, 5.0, 3.0, 1.0])
+        positions, currents = run_cycle(driver, emulator, amplifiers, k, q, tau)
+        motor = TR.motor_positions(positions)
+        produced = TR.torque_constant * currents + driver.ripple.ripple(motor, currents)
+        np.testing.assert_allclose(produced, TR.motor_torques(tau), atol=step)
+    driver.sample(20)
+    driver.command(20, [120.0, 0.0, 0.0, 0.0])  # beyond M1's cable limit: clamped
+    assert driver.output.clamps["cable_limit"][0] == 1
