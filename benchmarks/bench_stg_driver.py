@@ -3,7 +3,8 @@
 1. Cost of one driver cycle (:meth:`StgDriver.sample` + :meth:`StgDriver.command`) on the
    emulated card, every count and DAC code going through the register protocol, against a
    baseline of the same mathematics without the card (unwrap, transmission, clamps, codes):
-   µs per cycle, the register layer's factor, and the share of the 1 ms period.
+   µs per cycle, the register layer's factor, and the share of the 1 ms period; and the
+   cycle with the ripple feed-forward (thesis §C.1) on, against the same driver without it.
 2. Lockstep rate over DDS: a controller in this process answering with gravity-compensating
    commands, (a) through ``stg_driver_node`` (sim → driver → controller → driver → sim, joint
    torques) and (b) straight to ``sim_node`` (counts in, currents out, the baseline): cycles
@@ -28,6 +29,7 @@ from wam_description.transmission import wam_transmission
 from wam_drivers.emulated_card import EmulatedServoToGo
 from wam_drivers.homing import Homing
 from wam_drivers.motor_output import MotorOutput
+from wam_drivers.ripple import RippleTable
 from wam_drivers.safety import OutputSafety
 from wam_drivers.servotogo import ServoToGoCard
 from wam_drivers.stg_driver import StgDriver
@@ -43,7 +45,13 @@ def counts_along(cycles: int) -> np.ndarray:
     return TR.encoder_counts(TR.motor_positions(q))
 
 
-def driver_cycle_cost(counts: np.ndarray, torques: np.ndarray) -> float:
+def ripple_table() -> RippleTable:
+    theta = (np.arange(TR.counts_per_revolution) + 0.5) * TR.radians_per_count
+    f1 = np.tile(TR.torque_constant * 0.04 * np.sin(6 * theta), (4, 1))
+    return RippleTable(f1, np.tile(0.005 * np.sin(24 * theta), (4, 1)), {"method": "table"})
+
+
+def driver_cycle_cost(counts: np.ndarray, torques: np.ndarray, table=None) -> float:
     emulator = EmulatedServoToGo()
     driver = StgDriver(
         ServoToGoCard(emulator, 0x200, 4),
@@ -51,6 +59,7 @@ def driver_cycle_cost(counts: np.ndarray, torques: np.ndarray) -> float:
         MotorOutput(TR, 1.0, 1.0),
         OutputSafety(10, enabled=True),
     )
+    driver.ripple = table
     start = time.perf_counter()
     for k, raw in enumerate(counts):
         emulator.feed_encoder_counts(raw)
@@ -74,10 +83,13 @@ def cycle_costs(cycles: int) -> None:
     counts, torques = counts_along(cycles), np.array([1.0, -8.0, 2.0, 0.5])
     driver = min(driver_cycle_cost(counts, torques) for _ in range(3))
     baseline = min(baseline_cycle_cost(counts, torques) for _ in range(3))
+    table = ripple_table()
+    compensated = min(driver_cycle_cost(counts, torques, table) for _ in range(3))
     print(
         f"1. driver cycle on the emulated card: {driver * 1e6:.1f} µs "
         f"({driver / 1e-3:.1%} of 1 ms); without the card layer {baseline * 1e6:.1f} µs; "
-        f"register layer factor {driver / baseline:.2f}"
+        f"register layer factor {driver / baseline:.2f}; with ripple compensation "
+        f"{compensated * 1e6:.1f} µs (factor {compensated / driver:.2f})"
     )
 
 
