@@ -3,6 +3,7 @@ compensation, and both identification procedures on synthetic ripple with seeded
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 
@@ -213,3 +214,65 @@ def test_motor_space_inertia_is_what_the_experiment_uses():
     m2jp = tr.m2jp
     np.testing.assert_allclose(inertia, np.diag(m2jp.T @ wam.mass_matrix(q) @ m2jp))
     assert np.all(inertia > 9.293e-5)  # more than the rotor alone
+
+
+# --- the experiments against the simulator core (no ROS) ---------------------------------
+def run_on_simulator(motor: int, poses, settings):
+    """A RippleExperiment closing the loop on wam_sim's Simulator as the driver would see it:
+    homed, count-quantized angles; DAC-quantized currents; applied torques as effort."""
+    from wam_drivers.ripple_experiment import RippleExperiment
+    from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
+
+    tr, wam = wam_transmission(), shared_model("pawn")
+    sim = Simulator(SimulatorConfig(coulomb_friction=(0.3, 0.3, 0.2, 0.1)))
+    sim.reset(np.array(poses[0]))
+    sim.set_disturbances(Disturbances(torque_ripple=True, joint_friction=True))
+    experiment = RippleExperiment(wam, tr, motor, poses, settings, progress=lambda _: None)
+    home = tr.motor_positions(np.array(poses[0]))
+    start = np.floor(home / tr.radians_per_count)
+    effort, k = np.zeros(4), 0
+    while not experiment.done:
+        counts = np.floor(tr.motor_positions(sim.q) / tr.radians_per_count)
+        q = tr.joint_positions(home + (counts - start) * tr.radians_per_count)
+        currents = tr.currents_for(experiment.step(k * 1e-3, q, effort))
+        currents = np.round(currents / (10.0 / 4096)) * (10.0 / 4096)  # DAC codes at 1 A/V
+        sim.step(currents)
+        effort, k = tr.joint_torques_from_currents(currents), k + 1
+    return experiment, sim.config.ripple
+
+
+def test_table_method_separates_f1_and_f2_with_two_gravity_loads():
+    """M4 (elbow) held at two poses whose gravity loads differ by ~0.35 A (Eq. C.1.1)."""
+    from wam_drivers.ripple_experiment import ExperimentSettings
+
+    settings = ExperimentSettings(
+        positions=64, step_time=0.015, settle_time=0.04, average_time=0.02, move_time=0.5
+    )
+    experiment, model = run_on_simulator(3, [[0.1, 0.3, 0.0, 1.2], [0.1, 1.2, 0.0, 2.4]], settings)
+    currents = [float(c.current.mean()) for c in experiment.curves]
+    assert currents[0] - currents[1] > 0.3, currents
+    f1, f2 = ripple.separate(experiment.curves, 0.2)
+    truth_f1 = K_T * model.fluctuation_fraction * np.sin(model.fluctuation_periods * THETA)
+    truth_f2 = model.cogging_torque * np.sin(model.cogging_periods * THETA)
+    for name, estimate, truth in (("f1", f1, truth_f1), ("f2", f2, truth_f2)):
+        corr, amplitude = judge(estimate, truth)
+        print(f"M4 {name}: correlation {corr:.3f}, amplitude {amplitude:.3f}")
+        assert corr >= 0.9 and abs(amplitude - 1) <= 0.2
+
+
+def test_iterative_method_on_the_simulator_raises_a_stalled_torque_and_converges():
+    """M2 moves J2 and J3 (the differential): friction stalls it at 0.012 N·m."""
+    from wam_drivers.ripple_experiment import ExperimentSettings
+
+    settings = ExperimentSettings(
+        method="iterative", iterations=3, fraction=0.7, revolutions=1.5, move_time=0.5
+    )
+    experiment, model = run_on_simulator(1, [[0.1, 0.9, 0.2, 1.5]], settings)
+    assert experiment.torques[0] > settings.torque  # raised until it turned
+    residuals = experiment.residuals[0]
+    assert all(b < a for a, b in itertools.pairwise(residuals)), residuals
+    curve = experiment.curves[0]
+    truth = model.motor_torque(THETA, curve.current, K_T)
+    corr, amplitude = judge(curve.ripple, truth)
+    print(f"M2 iterative: correlation {corr:.3f}, amplitude {amplitude:.3f}, {residuals}")
+    assert corr >= 0.9 and abs(amplitude - 1) <= 0.2
