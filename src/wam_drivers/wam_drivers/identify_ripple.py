@@ -32,21 +32,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
-    ServiceCallError,
-    call_service,
     loop_received,
     run_script,
     seconds,
@@ -54,6 +49,7 @@ from wam_description.node_support import (
 from wam_description.rejections import InputError
 from wam_description.transmission import wam_transmission
 from wam_drivers import ripple
+from wam_drivers.commanding import drive
 from wam_drivers.poses import GravityCompensatedPD, parse_poses
 from wam_drivers.ripple_experiment import ExperimentSettings, RippleExperiment
 from wam_interfaces.msg import JointTorqueCommand
@@ -91,6 +87,10 @@ class IdentifyRippleNode(Node):
 
     def _progress(self, text: str) -> None:
         print(f"identify_ripple: {text}", flush=True)
+
+    def start(self) -> None:
+        """Begin the first experiment at the next joint state (the outputs are on)."""
+        self.started = True
 
     def on_state(self, msg: JointState) -> None:
         if self.done:
@@ -152,15 +152,6 @@ def save_tables(node: IdentifyRippleNode, args: argparse.Namespace) -> list[Path
     return paths
 
 
-def set_outputs(node: Node, on: bool, timeout: float) -> None:
-    request = SetBool.Request(data=on)
-    try:
-        response = call_service(node, SetBool, names.DRIVER_ENABLE_SERVICE, request, timeout)
-    except ServiceCallError as err:
-        sys.exit(f"error: {err}: start stg_driver_node")
-    print(f"identify_ripple: driver: {response.message}", flush=True)
-
-
 def parse(argv: list[str]) -> argparse.Namespace:
     d = ExperimentSettings()
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -200,19 +191,10 @@ def main(argv: list[str]) -> None:
     except InputError as err:
         sys.exit(f"error: {err}")
     try:
-        set_outputs(node, True, 20.0)
-        node.started = True
-        executor = EventsExecutor()
-        executor.add_node(node)
-        deadline = time.monotonic() + args.timeout
-        while not node.done and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-        executor.remove_node(node)
-        if not args.keep_enabled:
-            set_outputs(node, False, 20.0)
+        finished = drive(node, node.start, lambda: node.done, args.timeout, args.keep_enabled)
         if node.error:
             sys.exit(f"error: {node.error}")
-        if not node.done:
+        if not finished:
             sys.exit(f"error: not finished within {args.timeout} s")
         save_tables(node, args)
     finally:

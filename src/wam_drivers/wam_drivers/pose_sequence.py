@@ -23,27 +23,23 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
-from std_srvs.srv import SetBool
 
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
-    ServiceCallError,
-    call_service,
     loop_received,
     run_script,
     seconds,
 )
 from wam_description.rejections import InputError
 from wam_description.transmission import wam_transmission
+from wam_drivers.commanding import drive
 from wam_drivers.poses import CALIBRATION_POSES, GravityCompensatedPD, PoseSequence, parse_poses
 from wam_interfaces.msg import JointTorqueCommand
 
@@ -142,17 +138,6 @@ def save_figure(record: list[tuple[float, list[float], list[float]]], path: Path
     plt.close(fig)
 
 
-def set_outputs(node: Node, on: bool, timeout: float) -> None:
-    request = SetBool.Request(data=on)
-    try:
-        response = call_service(
-            node, SetBool, names.DRIVER_ENABLE_SERVICE, request, timeout, attempts=2
-        )
-    except ServiceCallError as err:
-        sys.exit(f"error: {err}: start stg_driver_node")
-    print(f"driver: {response.message}", flush=True)
-
-
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -175,17 +160,7 @@ def main(argv: list[str]) -> None:
     except InputError as err:
         sys.exit(f"error: {err}")
     try:
-        set_outputs(node, True, 20.0)
-        node.start()
-        executor = EventsExecutor()
-        executor.add_node(node)
-        deadline = time.monotonic() + args.timeout
-        while not node.done and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.1)
-        executor.remove_node(node)
-        if not args.keep_enabled:
-            set_outputs(node, False, 20.0)
-        if not node.done:
+        if not drive(node, node.start, lambda: node.done, args.timeout, args.keep_enabled):
             sys.exit(f"error: only {len(node.errors)} of {len(poses)} poses within the time limit")
         worst = max(node.errors)
         print(f"pose_sequence: {len(poses)} poses, worst error {worst * 1e3:.2f} mrad")
