@@ -28,13 +28,13 @@ import time
 from pathlib import Path
 
 import numpy as np
-from ament_index_python.packages import get_package_prefix
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_srvs.srv import SetBool
 
 from wam_bringup import compare_laws
+from wam_bringup.launcher import workspace_install
 from wam_description import names
 from wam_description.model import shared_model
 from wam_description.node_process import NodeProcess
@@ -111,7 +111,7 @@ def run_configuration(
     label: str, table: str, args, ros_args: list[str], ripple_on: bool = True
 ) -> dict:
     """Start sim_node (ripple on or off) and stg_driver_node (table or none), track, stop."""
-    install, logs = Path(get_package_prefix("wam_sim")).parent, args.output_dir / "logs"
+    install, logs = workspace_install(), args.output_dir / "logs"
     ros_args = ros_args or ["--ros-args"]
     ripple_arg = f"disturbances.torque_ripple:={str(ripple_on).lower()}"
     table_args = ["-p", f"ripple_table_file:={table}"] if table else []
@@ -163,7 +163,7 @@ def run_task(label: str, table: str, args, ros_args: list[str]) -> dict:
         *([f"--driver-param=ripple_table_file:={table}"] if table else []), *ros_args,
     ]  # fmt: skip
     print(f"== task, {label}: run_task {' '.join(command)}", flush=True)
-    install = Path(get_package_prefix("wam_bringup")).parent
+    install = workspace_install()
     task = NodeProcess(install, "wam_bringup", "run_task", command, out)
     try:
         task.process.wait()

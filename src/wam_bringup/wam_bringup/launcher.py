@@ -6,12 +6,13 @@ executable (what ``ros2 run`` executes) and is stopped by PID (:class:`NodeProce
 
 from __future__ import annotations
 
-import os
 import shutil
 import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
 
 from wam_bringup.system import ProcessLaunch, loop_nodes
 from wam_description.node_process import NodeProcess
@@ -20,8 +21,9 @@ UP = "publishes:"  # the log line of node_support.log_interfaces, once per node
 
 
 def workspace_install() -> Path:
-    """The install tree this process runs from (the first entry of AMENT_PREFIX_PATH)."""
-    return Path(os.environ["AMENT_PREFIX_PATH"].split(os.pathsep)[0]).parent
+    """The install tree the suite's packages are in (an isolated colcon install: the parent
+    of ``wam_bringup``'s prefix, found through the ament index)."""
+    return Path(get_package_prefix("wam_bringup")).parent
 
 
 def realtime_permitted(priority: int) -> bool:
