@@ -67,12 +67,14 @@ class Observer:
         self.driver: dict[str, str] = {}
         self.level: int | None = None
         self.message = ""
+        # rclpy.spin_once takes the first ready subscription in creation order: the joint
+        # states, which pace a test's controller, come last, or they would starve the others
         sub = node.create_subscription
-        sub(JointState, names.JOINT_STATES_TOPIC, self.on_state, RELIABLE)
         sub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, self.on_truth, RELIABLE)
         sub(MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self.on_currents, RELIABLE)
         sub(JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self.on_command, RELIABLE)
         sub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_diagnostics, 100)
+        sub(JointState, names.JOINT_STATES_TOPIC, self.on_state, RELIABLE)
 
     def on_state(self, msg: JointState) -> None:
         self.states[cycle_of(msg.header.stamp)] = msg
@@ -140,11 +142,12 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
     # The test's controller paces the loop from cycle 0 (with the outputs off the arm would
     # run free, faster than this reader takes its messages): outputs on from the start.
     loop = Controller(ros_node)
+    loop.active = False  # until the simulator's ground truth is discovered too
     driver = start_node(
         "wam_drivers",
         "stg_driver_node",
         # a loaded CI machine may delay the test's own controller: no cycle may be missed here
-        *("--ros-args", "-p", "command_timeout:=5.0", "-p", "diagnostics_period:=0.2"),
+        *("--ros-args", "-p", "command_timeout:=10.0", "-p", "diagnostics_period:=0.2"),
         *("-p", "enable_outputs_on_start:=true"),
     )
     states = ros_node.resolve_topic_name(names.JOINT_STATES_TOPIC)
@@ -154,6 +157,17 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
         what="matching the driver",
     )
     sim = start_node("wam_sim", "sim_node")  # last: its first sample starts the loop
+    truth = ros_node.resolve_topic_name(names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC)
+    spin_until(
+        ros_node,
+        lambda: loop.states and ros_node.count_publishers(truth) > 0,
+        what="the first joint state, and the ground truth's publisher",
+    )
+    end = time.monotonic() + 0.5  # the graph knows the publisher: let the readers match
+    while time.monotonic() < end:
+        rclpy.spin_once(ros_node, timeout_sec=0.01)
+    loop.active = True
+    loop.answer(loop.states[max(loop.states)])  # the driver waits for cycle 0's command
     first = 0
     spin_until(ros_node, lambda: len(loop.sent) >= 700, what="700 commanded cycles")
     clamp_from = max(loop.sent) + 5
