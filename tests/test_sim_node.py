@@ -256,11 +256,10 @@ def test_late_commands_are_counted_and_dropped(start_node, ros_node):
     loop = Lockstep(ros_node)
     loop.run(10)
     loop.answer = False
-    for _ in range(3):
+    for late in range(1, 4):  # one at a time: the simulator keeps only the newest command
         loop.pub.publish(MotorCurrentCommand(cycle=0, currents=loop.currents))
-        spin_until(ros_node, lambda: True, timeout=1.0)
-        rclpy.spin_once(ros_node, timeout_sec=0.1)
-    spin_until(ros_node, lambda: loop.timing.get("late_commands", 0) >= 3)
+        spin_until(ros_node, lambda n=late: loop.timing.get("late_commands", 0) >= n)
+    assert loop.timing["late_commands"] == 3
     assert node.alive()
 
 
