@@ -74,6 +74,12 @@ def run_once(pose: str, law: str, args: argparse.Namespace, ros_args: list[str])
         *ros_args,
     ]  # fmt: skip
     print(f"== {pose} / {law}: run_task {' '.join(command)}", flush=True)
+    return run_task_summary(command, out)
+
+
+def run_task_summary(command: list[str], out: Path) -> dict:
+    """Run ``run_task`` with ``command`` (its output under ``out``) in a process of its own;
+    its summary (``completed`` False and the log tail if none), wall time and status."""
     started = time.monotonic()
     task = NodeProcess(workspace_install(), "wam_bringup", "run_task", command, out)
     try:

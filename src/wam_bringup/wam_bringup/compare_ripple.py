@@ -163,14 +163,7 @@ def run_task(label: str, table: str, args, ros_args: list[str]) -> dict:
         *([f"--driver-param=ripple_table_file:={table}"] if table else []), *ros_args,
     ]  # fmt: skip
     print(f"== task, {label}: run_task {' '.join(command)}", flush=True)
-    install = workspace_install()
-    task = NodeProcess(install, "wam_bringup", "run_task", command, out)
-    try:
-        task.process.wait()
-    finally:  # also on Ctrl-C: run_task is interrupted in turn and stops its nodes
-        task.stop(timeout=60.0)
-    summaries = sorted(out.glob("task-*/summary.json"))
-    summary = json.loads(summaries[-1].read_text()) if summaries else {"completed": False}
+    summary = compare_laws.run_task_summary(command, out)
     return {"configuration": label} | compare_laws.row("plane", "joint_space", summary)
 
 
