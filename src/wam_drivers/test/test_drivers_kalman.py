@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.linalg import expm
 
 from wam_description.rejections import InputError
 from wam_description.transmission import wam_transmission
 from wam_drivers.kalman import (
+    ORDERS,
     KinematicKalman,
-    discretize,
-    integrator_chain,
+    chain_discretization,
     quantization_variance,
     steady_state_gain,
     thesis_variance,
@@ -26,6 +27,37 @@ from wam_drivers.velocity_estimation import EstimatorSettings, JointVelocityEsti
 T = 1e-3
 QUANTUM = 2 * math.pi / 4096
 R = QUANTUM**2 / 12
+
+
+def integrator_chain(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(A, B)`` of ``order`` integrators, the last driven by the white noise (Eq. C.2.1)."""
+    A = np.diag(np.ones(order - 1), 1)
+    B = np.zeros((order, 1))
+    B[-1, 0] = 1.0
+    return A, B
+
+
+def discretize(A, B, intensity: float, period: float) -> tuple[np.ndarray, np.ndarray]:
+    """Reference: ``F = exp(A T)`` and ``Q_d`` by Van Loan (1978), ``exp([[−A, B Bᵀ], [0, Aᵀ]]
+    T) = [[·, F⁻¹ Q_d/Q], [0, Fᵀ]]``, for any linear model (here: the integrator chain)."""
+    n = A.shape[0]
+    M = np.zeros((2 * n, 2 * n))
+    M[:n, :n] = -A
+    M[:n, n:] = B @ B.T
+    M[n:, n:] = A.T
+    E = expm(M * period)
+    F = expm(A * period)
+    Qd = intensity * (F @ E[:n, n:])
+    return F, 0.5 * (Qd + Qd.T)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(order=st.sampled_from(ORDERS), period=st.floats(1e-5, 1e-1))
+def test_closed_form_discretization_equals_van_loan(order, period):
+    F, Q = chain_discretization(order, period)
+    F_ref, Q_ref = discretize(*integrator_chain(order), 1.0, period)
+    np.testing.assert_allclose(F, F_ref, rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(Q, Q_ref, rtol=1e-8, atol=1e-30)
 
 
 def test_discretization_of_eq_c21_is_exact():
@@ -141,6 +173,30 @@ def test_rediscretizes_at_the_actual_period():
     kf.step(np.array([0.002]), period=2e-3)
     np.testing.assert_allclose(kf.filter.F, [[1, 2e-3], [0, 1]])
     np.testing.assert_allclose(kf.filter.Q, discretize(*integrator_chain(2), 1e3, 2e-3)[1])
+
+
+def test_rounding_of_stamp_differences_does_not_rediscretize():
+    """Periods from float stamps (k+1)T − kT differ from T by ~1e-16 s: one discretization."""
+    kf = KinematicKalman(3, [1e5] * 4, R, T)
+    kf.step(np.zeros(4))
+    F = kf.filter.F.copy()
+    kf.step(np.full(4, 1e-4), period=(1235 * T) - (1234 * T))
+    assert kf.period == T
+    np.testing.assert_array_equal(kf.filter.F, F)
+    kf.step(np.full(4, 2e-4), period=T + 1e-6)
+    assert kf.period == T + 1e-6
+
+
+def test_block_diagonal_model_of_four_channels():
+    """The stacked filter is four independent channels: F and Q are block diagonal with each
+    channel's intensity, every other entry zero."""
+    intensity = np.array([1.0, 2.0, 3.0, 4.0]) * 1e5
+    kf = KinematicKalman(3, intensity, R, T)
+    F1, Q1 = chain_discretization(3, T)
+    expected_F = np.kron(np.eye(4), F1)
+    expected_Q = np.kron(np.diag(intensity), Q1)
+    np.testing.assert_array_equal(kf.filter.F, expected_F)
+    np.testing.assert_allclose(kf.filter.Q, expected_Q, rtol=1e-15)
 
 
 @settings(max_examples=30, deadline=None, derandomize=True)

@@ -7,8 +7,10 @@ measurement ``y = x + e`` with the quantization error ``e``. ``order = 3`` adds 
 acceleration to the state and drives the jerk instead (a constant-acceleration model, our
 extension beyond the thesis).
 
-Discretization at the sample period ``T`` (exact, Van Loan's method): ``F = exp(A T)`` and
-``Q_d = ∫₀ᵀ exp(A s) B Q Bᵀ exp(Aᵀ s) ds``; for ``order = 2``
+Discretization at the sample period ``T`` (exact): ``F = exp(A T)`` and
+``Q_d = ∫₀ᵀ exp(A s) B Q Bᵀ exp(Aᵀ s) ds``, in closed form for an integrator chain
+(:func:`chain_discretization`; the tests check it against Van Loan's matrix exponential);
+for ``order = 2``
 
     F = [[1, T], [0, 1]],   Q_d = Q [[T³/3, T²/2], [T²/2, T]],
 
@@ -39,38 +41,35 @@ import math
 import numpy as np
 from filterpy.kalman import KalmanFilter
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import block_diag, expm, solve_discrete_are
+from scipy.linalg import block_diag, solve_discrete_are
 
 ORDERS = (2, 3)  # [x, v] (Eqs. C.2.1–C.2.2) and [x, v, a]
 INITIAL_SPREAD = 100.0  # initial derivative uncertainty, in σ_e / T^j
+# Periods closer than this (s) share one discretization: stamps are whole nanoseconds, and the
+# difference of two stamps in float seconds carries ~1e-16 s of rounding that must not count.
+PERIOD_RESOLUTION = 1e-9
 
 
-def integrator_chain(order: int) -> tuple[NDArray, NDArray]:
-    """``(A, B)`` of ``order`` integrators, the last driven by the white noise (Eq. C.2.1)."""
+def chain_discretization(order: int, period: float) -> tuple[NDArray, NDArray]:
+    """Exact discretization ``(F, Q_d/Q)`` of ``order`` integrators (Eq. C.2.1), closed form.
+
+    ``F_ij = T^(j−i)/(j−i)!`` (``j ≥ i``) and ``Q_d,ij = T^(2n−1−i−j) / ((2n−1−i−j) (n−1−i)!
+    (n−1−j)!)`` for ``n = order``: for ``order = 2`` the ``F`` and ``Q_d/Q`` of the module
+    docstring, and for 3 ``Q_d/Q = [[T⁵/20, T⁴/8, T³/6], [T⁴/8, T³/3, T²/2], [T³/6, T²/2, T]]``.
+    No matrix exponential, so the filter may rediscretize at every sample's actual period.
+    """
     if order not in ORDERS:
         raise ValueError(f"order must be one of {ORDERS}, got {order}")
-    A = np.diag(np.ones(order - 1), 1)
-    B = np.zeros((order, 1))
-    B[-1, 0] = 1.0
-    return A, B
+    i, j = np.indices((order, order))
+    lag = j - i
+    F = np.where(lag >= 0, period ** np.maximum(lag, 0) / _factorial(np.maximum(lag, 0)), 0.0)
+    power = 2 * order - 1 - i - j
+    Q = period**power / (power * _factorial(order - 1 - i) * _factorial(order - 1 - j))
+    return F, Q
 
 
-def discretize(A: NDArray, B: NDArray, intensity: float, period: float) -> tuple[NDArray, NDArray]:
-    """Exact discretization ``(F, Q_d)`` of ``ẋ = A x + B w``, ``E[w(t) w(s)] = Q δ(t − s)``.
-
-    ``F = exp(A T)``; ``Q_d`` by Van Loan (1978), ``exp([[−A, B Bᵀ], [0, Aᵀ]] T) =
-    [[·, F⁻¹ Q_d/Q], [0, Fᵀ]]``, evaluated at unit intensity (``Q_d`` is linear in ``Q``, and
-    this keeps ``F`` and ``Q_d`` exact whatever the scale of ``Q``).
-    """
-    n = A.shape[0]
-    M = np.zeros((2 * n, 2 * n))
-    M[:n, :n] = -A
-    M[:n, n:] = B @ B.T
-    M[n:, n:] = A.T
-    E = expm(M * period)
-    F = expm(A * period)
-    Qd = intensity * (F @ E[:n, n:])
-    return F, 0.5 * (Qd + Qd.T)
+def _factorial(n: NDArray) -> NDArray:
+    return np.array([math.factorial(k) for k in n.ravel()], dtype=float).reshape(n.shape)
 
 
 def quantization_variance(quantum: float) -> float:
@@ -104,8 +103,9 @@ class KinematicKalman:
         measurement_variance: ArrayLike,
         period: float,
     ) -> None:
+        if order not in ORDERS:
+            raise ValueError(f"order must be one of {ORDERS}, got {order}")
         self.order = order
-        self.A, self.B = integrator_chain(order)
         self.intensity = np.asarray(intensity, dtype=float)
         self.channels = self.intensity.size
         R = np.broadcast_to(np.asarray(measurement_variance, dtype=float), (self.channels,))
@@ -114,18 +114,24 @@ class KinematicKalman:
         H1[0, 0] = 1.0
         self.filter.H = block_diag(*[H1] * self.channels)
         self.filter.R = np.diag(R)
+        self.filter.F = np.zeros((order * self.channels,) * 2)
+        self.filter.Q = np.zeros((order * self.channels,) * 2)
         self._position = np.arange(self.channels) * order  # state index of each channel's x
+        blocks = np.arange(self.channels)[:, None, None] * order
+        rows, cols = np.indices((order, order))
+        self._block = ((blocks + rows).ravel(), (blocks + cols).ravel())  # the diagonal blocks
         self.period = math.nan
         self.set_period(period)
         self.initialized = False
 
     def set_period(self, period: float) -> None:
-        """Rediscretize (F, Q_d) at ``period`` (s) if it differs from the current one."""
-        if period == self.period:
+        """Rediscretize (F, Q_d) at ``period`` (s) unless it is within
+        :data:`PERIOD_RESOLUTION` of the current one (closed form, in place)."""
+        if abs(period - self.period) <= PERIOD_RESOLUTION:
             return
-        F1, Q1 = discretize(self.A, self.B, 1.0, period)
-        self.filter.F = block_diag(*[F1] * self.channels)
-        self.filter.Q = block_diag(*[q * Q1 for q in self.intensity])
+        F1, Q1 = chain_discretization(self.order, period)
+        self.filter.F[self._block] = np.tile(F1.ravel(), self.channels)
+        self.filter.Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
         self.period = period
 
     def initialize(self, positions: ArrayLike, velocities: ArrayLike | None = None) -> None:
@@ -181,8 +187,8 @@ def steady_state_gain(
 
     ``P⁻ = F P⁻ Fᵀ − F P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹ H P⁻ Fᵀ + Q_d``, ``k = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹``.
     """
-    A, B = integrator_chain(order)
-    F, Qd = discretize(A, B, intensity, period)
+    F, Q1 = chain_discretization(order, period)
+    Qd = intensity * Q1
     H = np.zeros((1, order))
     H[0, 0] = 1.0
     P = solve_discrete_are(F.T, H.T, Qd, np.array([[measurement_variance]]))
