@@ -26,6 +26,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
 
@@ -113,8 +114,9 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
+        never = Future()  # spin in the executor's own loop, back every SPIN_TIMEOUT
         while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
         pass
     finally:

@@ -454,8 +454,8 @@ class SimNode(Node):
 
     # --- stepping -----------------------------------------------------------------------
     def advance(self, currents: np.ndarray) -> None:
-        """Integrate the current cycle with ``currents``, publish its truth and the next
-        cycle's sensors."""
+        """Integrate the current cycle with ``currents``, publish the next cycle's sensors,
+        then this cycle's truth (the sensors first: they start the loop's next cycle)."""
         try:
             truth = self.sim.step(currents)
         except FloatingPointError as err:
@@ -465,12 +465,13 @@ class SimNode(Node):
                 f"({self.timing['divergence_resets']} divergence resets so far)"
             )
             self.sim.reset(self.initial_positions, restart=False)
-        else:
-            self.publish_truth(truth)
+            truth = None
         self.timing["steps"] += 1
         self.publish_sensors()
         self._fresh = True
         self._waiting_since = time.monotonic()
+        if truth is not None:
+            self.publish_truth(truth)
 
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
