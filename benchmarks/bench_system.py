@@ -2,18 +2,19 @@
 
 For each layout of ``config/system.yaml`` (``loop``: driver, estimator and controller share
 one process; ``separate``: one process per node) it starts the main job's node set with the
-controller holding the arm, and measures over a window after a warm-up:
+controller holding the arm, and measures over a window after a warm-up, from the simulator's
+own counters on /diagnostics (no 1 kHz probe that would take CPU from the loop):
 
 * lockstep: steps per wall-clock second, i.e. the real-time factor (1 kHz = 1.0);
-* real time (1 kHz on the wall clock): achieved rate, lost cycles (no torque command for the
-  cycle's state), latency from the driver publishing a state to the torque command computed
-  from it (seen by a probe subscriber: p50/p99/max), the torque's age in cycles at p99, and
-  CPU per process (utime + stime from /proc).
+* real time (1 kHz on the wall clock): achieved rate, missed cycles (cycles the simulator
+  integrated with a command that does not answer them), latency from the simulator sending a
+  cycle's sensors to receiving the command computed from them (median of the reported p50,
+  worst reported p99 and max), and CPU per process (utime + stime from /proc).
 
 It prints the numbers and the ratio of the chosen layout (``loop``) to the alternative as
 measured in the same run. Targets (issue 13, 2 cores): lockstep RTF >= 1.0; real time
->= 999 Hz, loss <= 0.1 %, p99 <= 1 ms with SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and loss
-<= 1 % without.
+>= 999 Hz, missed <= 0.1 %, p99 <= 1 ms with SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and
+missed <= 1 % without.
 
 Run inside ``source scripts/env.sh``: ``python benchmarks/bench_system.py [--window S]``.
 """
@@ -28,43 +29,34 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
-from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.system import loop_nodes, node_set, processes
 from wam_description import names
-from wam_interfaces.msg import JointTorqueCommand
 
 PERIOD = 1e-3
 
 
-class Probe:
-    """Receive times of each cycle's driver state and torque command."""
+class SimReports:
+    """The simulator's timing and command-latency reports, by wall-clock receive time."""
 
-    def __init__(self, node) -> None:
-        self.state: dict[int, int] = {}
-        self.torque: dict[int, int] = {}
-        self.clock = node.get_clock()
-        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
-        node.create_subscription(JointState, names.JOINT_STATES_TOPIC, self.on_state, qos)
-        node.create_subscription(
-            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self.on_torque, qos
-        )
+    def __init__(self, node, sim_name: str) -> None:
+        self.sim_name = sim_name
+        self.reports: list[tuple[float, dict[str, float]]] = []
+        node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_report, 50)
 
-    def on_state(self, msg: JointState) -> None:
-        stamp = msg.header.stamp
-        self.state[round((stamp.sec + 1e-9 * stamp.nanosec) / PERIOD)] = (
-            self.clock.now().nanoseconds
-        )
+    def on_report(self, msg: DiagnosticArray) -> None:
+        values: dict[str, float] = {}
+        for status in msg.status:
+            if status.name in (f"{self.sim_name}: timing", f"{self.sim_name}: command latency"):
+                values.update({kv.key: float(kv.value) for kv in status.values})
+        if values:
+            self.reports.append((time.monotonic(), values))
 
-    def on_torque(self, msg: JointTorqueCommand) -> None:
-        self.torque.setdefault(msg.cycle, self.clock.now().nanoseconds)
-
-    def clear(self) -> None:
-        self.state.clear()
-        self.torque.clear()
+    def window(self, t0: float) -> list[dict[str, float]]:
+        return [v for t, v in self.reports if t >= t0]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -86,31 +78,32 @@ def measure(
             launches, namespace, Path(logs), 120.0, say=lambda _: None, realtime=realtime
         )
         node = rclpy.create_node("bench_probe", namespace=namespace)
-        probe = Probe(node)
+        reports = SimReports(node, f"{namespace}/sim_node")
         executor = EventsExecutor()
         executor.add_node(node)
         try:
             spin(executor, warmup)
-            probe.clear()
             cpu0 = {p.name: cpu_seconds(p.pid) for p in started}
             t0 = time.monotonic()
-            spin(executor, window)
+            spin(executor, window + 1.5)  # the first report after t0 opens the window
             elapsed = time.monotonic() - t0
             cpu = {p.name: (cpu_seconds(p.pid) - cpu0[p.name]) / elapsed for p in started}
         finally:
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
             stop_processes(started)
-    cycles = sorted(probe.state)
-    span = (cycles[-1] - cycles[0] + 1) if cycles else 0
-    answered = [k for k in cycles if k in probe.torque]
-    latency = np.array([probe.torque[k] - probe.state[k] for k in answered]) * 1e-6  # ms
+    in_window = [(t, v) for t, v in reports.reports if t >= t0]
+    (t_first, first), (t_last, last) = in_window[0], in_window[-1]
+    steps = last["steps"] - first["steps"]
+    missed = last["stale_command_steps"] - first["stale_command_steps"]
+    lat = np.array([[v["latency_p50_ms"], v["latency_p99_ms"], v["latency_max_ms"]]
+                    for _, v in in_window[1:]])  # fmt: skip
     return {
-        "rate": span / elapsed,
-        "real_time_factor": span * PERIOD / elapsed,
-        "lost_percent": 100.0 * (span - len(answered)) / max(span, 1),
-        "latency_ms": [*np.percentile(latency, [50, 99]).tolist(), float(latency.max())]
-        if latency.size else [float("nan")] * 3,
+        "rate": steps / (t_last - t_first),
+        "real_time_factor": steps * PERIOD / (t_last - t_first),
+        "missed_percent": 100.0 * missed / max(steps, 1),
+        "latency_ms": [float(np.median(lat[:, 0])), float(lat[:, 1].max()),
+                       float(lat[:, 2].max())],
         "cpu_percent": {k: 100.0 * v for k, v in cpu.items()},
     }  # fmt: skip
 
@@ -126,9 +119,28 @@ def report(name: str, r: dict) -> None:
     cpu = ", ".join(f"{k} {v:.0f}%" for k, v in r["cpu_percent"].items())
     print(
         f"{name:>28}: {r['rate']:7.0f} cycles/s (RTF {r['real_time_factor']:.2f}), "
-        f"lost {r['lost_percent']:.2f} %, state->torque p50/p99/max "
+        f"missed {r['missed_percent']:.2f} %, sensors->command p50/p99/max "
         f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; CPU {cpu}"
     )
+
+
+def print_targets(results: dict, layout: str) -> None:
+    """The targets of issue 13 against ``layout``'s measurements (those that were run)."""
+    lockstep = results.get((layout, "lockstep", False))
+    if lockstep is not None:
+        print(f"targets ({layout}): lockstep RTF {lockstep['real_time_factor']:.2f} (>= 1.0)")
+    for rt, (missed, p99_target) in ((True, (0.1, 1.0)), (False, (1.0, 2.0))):
+        r = results.get((layout, "real_time", rt))
+        if r is None:
+            if rt:
+                print("  real time with SCHED_FIFO: not run (README: real-time priority)")
+            continue
+        p99 = r["latency_ms"][1]
+        print(
+            f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
+            f"(>= 999), missed {r['missed_percent']:.2f} % (<= {missed}), p99 {p99:.2f} ms "
+            f"(<= {p99_target})"
+        )
 
 
 def main() -> None:
@@ -137,14 +149,19 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--realtime-priority", type=int, default=50,
                         help="SCHED_FIFO priority of the real-time case with priority")  # fmt: skip
+    parser.add_argument("--layouts", nargs="+", default=["loop", "separate"],
+                        help="layouts of config/system.yaml; the targets are checked on the "
+                        "first")  # fmt: skip
+    parser.add_argument("--timings", nargs="+", default=["lockstep", "real_time"],
+                        choices=["lockstep", "real_time"])  # fmt: skip
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     print(f"load average before: {os.getloadavg()}")
     realtime = realtime_prefix(args.realtime_priority)
-    cases = [(layout, timing, ()) for layout in ("loop", "separate")
-             for timing in ("lockstep", "real_time")]  # fmt: skip
-    if realtime:
-        cases += [("loop", "real_time", realtime), ("separate", "real_time", realtime)]
+    cases = [(layout, timing, ()) for layout in args.layouts
+             for timing in args.timings]  # fmt: skip
+    if realtime and "real_time" in args.timings:
+        cases += [(layout, "real_time", realtime) for layout in args.layouts]
     rclpy.init()
     results = {}
     try:
@@ -155,27 +172,15 @@ def main() -> None:
     finally:
         rclpy.shutdown()
     for timing, rt in (("lockstep", False), ("real_time", False), ("real_time", True)):
-        if ("loop", timing, rt) not in results:
+        loop, separate = results.get(("loop", timing, rt)), results.get(("separate", timing, rt))
+        if loop is None or separate is None:
             continue
-        loop, separate = results["loop", timing, rt], results["separate", timing, rt]
         print(
             f"{timing}{' SCHED_FIFO' if rt else ''}: loop/separate rate ratio "
             f"{loop['rate'] / separate['rate']:.2f}, "
             f"p99 latency ratio {loop['latency_ms'][1] / separate['latency_ms'][1]:.2f}"
         )
-    lockstep = results["loop", "lockstep", False]["real_time_factor"]
-    print(f"targets: lockstep RTF {lockstep:.2f} (>= 1.0)")
-    for rt, (loss, p99_target) in ((True, (0.1, 1.0)), (False, (1.0, 2.0))):
-        r = results.get(("loop", "real_time", rt))
-        if r is None:
-            print("  real time with SCHED_FIFO: not permitted here (README: real-time priority)")
-            continue
-        p99 = r["latency_ms"][1]
-        print(
-            f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
-            f"(>= 999), lost {r['lost_percent']:.2f} % (<= {loss}), p99 {p99:.2f} ms "
-            f"(<= {p99_target}), torque age p99 {1 + int(p99 / (PERIOD * 1e3))} cycles (<= 2)"
-        )
+    print_targets(results, args.layouts[0])
     print(f"load average after: {os.getloadavg()}")
 
 

@@ -249,12 +249,13 @@ def publish_rejections_periodically(
     node: Node,
     counter: RejectionCounter,
     period: float = 1.0,
-    counters: dict[str, dict[str, Any]] | None = None,
+    counters: dict[str, dict[str, Any] | Callable[[], dict[str, Any]]] | None = None,
 ) -> Timer:
     """Report ``counter`` on /diagnostics every ``period`` s (level WARN once any input failed).
 
     ``counters`` adds one OK status per entry, ``{status name: {key: value}}``, read at each
-    report (pass live dicts, e.g. timing counters the node updates). Returns the timer (its
+    report (pass live dicts, e.g. timing counters the node updates, or a function returning
+    one, for values computed only when reported). Returns the timer (its
     ``timer_period_ns`` may be changed, e.g. by a live parameter).
     """
     publisher = node.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
@@ -270,7 +271,8 @@ def publish_rejections_periodically(
                 values=[KeyValue(key=k, value=v) for k, v in counter.diagnostic_values()],
             )
         ]
-        for title, values in (counters or {}).items():
+        for title, entry in (counters or {}).items():
+            values = entry() if callable(entry) else entry
             statuses.append(
                 DiagnosticStatus(
                     level=DiagnosticStatus.OK,

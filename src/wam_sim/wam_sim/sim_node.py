@@ -25,9 +25,17 @@ arrives; while waiting, the sensors of cycle k are republished every ``resend_pe
 (counted as waits). With ``command_timeout`` = 0 (default) it waits indefinitely, so a run
 depends on nothing but the commands; with ``command_timeout`` > 0 a cycle is integrated after
 that time with the last accepted command held (counted as a stale-command step). Commands for
-an already integrated cycle are counted as late and dropped. ``real_time`` steps on absolute
-deadlines ``t₀ + k T`` (t₀: start or reset), catching up missed periods (at most
-``MAX_CATCH_UP`` per tick), and reports ``lost_periods`` = elapsed periods − integrated cycles.
+an already integrated cycle are counted as late and dropped. ``real_time`` releases cycles on
+absolute deadlines ``t₀ + k T`` (t₀: start or reset): cycle k is integrated with the newest
+command held at its deadline and the sensors of k + 1 go out then. An answer to cycle k that
+arrives before the deadline is that newest command, so cycle k is integrated on its arrival
+and only released (published) at the deadline: the integration is off the loop's critical
+path, which keeps nearly the whole period for the answer. Missed periods are caught up (at
+most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released cycles, and
+the cycles integrated with a command that does not answer them count as stale-command steps
+(a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the cycle). In both
+modes /diagnostics reports the latency from sending a cycle's sensors to receiving the
+command that answers it (p50/p99/max over the last 1000 answers, ``loop_timing``).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 100 (any
 subscriber kind can match; a recorder lagging up to 100 ms loses nothing), the command
@@ -72,6 +80,7 @@ from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
 from wam_sim.dynamics import Impact
+from wam_sim.loop_timing import CommandLatency
 from wam_sim.plant import ModelMismatch
 from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig
 from wam_sim.transforms import LinkTransform, LinkTransforms
@@ -80,6 +89,7 @@ NODE_NAME = "sim_node"
 TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
 MAX_CATCH_UP = 20  # real time: cycles integrated back-to-back in one tick at most
+SENT_KEPT = 16  # cycles whose sensor send times are kept (latency of late answers too)
 
 
 PUBLISHED = LOOP_PUBLISHED
@@ -283,6 +293,11 @@ class SimNode(Node):
             "late_periods": 0,
         }
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
+        self.command_cycle = -1  # the cycle it answers
+        self.latency = CommandLatency()
+        self._sent = [0.0] * SENT_KEPT  # when the sensors of the last cycles went out
+        self._ahead = False  # real time: the current cycle integrated before its deadline
+        self._ahead_truth: CycleTruth | None = None
         urdf = build_urdf(self.sim.config.payload)
         self.transforms = LinkTransforms(self.sim.wam, urdf)
         self._make_messages()
@@ -378,7 +393,10 @@ class SimNode(Node):
             SetDisturbances, names.SIM_SET_DISTURBANCES_SERVICE, self.on_set_disturbances
         )
         self.diagnostics_timer = publish_rejections_periodically(
-            self, self.rejections, diagnostics_period, {"timing": self.timing}
+            self,
+            self.rejections,
+            diagnostics_period,
+            {"timing": self.timing, "command latency": self.latency.summary},
         )
         if self.lockstep:
             self.watchdog_timer = self.create_timer(self.resend_period, self.on_watchdog)
@@ -411,6 +429,7 @@ class SimNode(Node):
         f, m = ft.wrench.force, ft.wrench.torque
         f.x, f.y, f.z, m.x, m.y, m.z = sim.wrench.tolist()
         self.ft_pub.publish(ft)
+        self._sent[sim.cycle % SENT_KEPT] = time.monotonic()
 
     def publish_truth(self, truth: CycleTruth) -> None:
         stamp = self.stamp(truth.cycle)
@@ -454,10 +473,14 @@ class SimNode(Node):
 
     # --- stepping -----------------------------------------------------------------------
     def advance(self, currents: np.ndarray) -> None:
-        """Integrate the current cycle with ``currents``, publish the next cycle's sensors,
-        then this cycle's truth (the sensors first: they start the loop's next cycle)."""
+        """Integrate the current cycle with ``currents`` and release it at once."""
+        self.release(self.integrate(currents))
+
+    def integrate(self, currents: np.ndarray) -> CycleTruth | None:
+        """Integrate the current cycle with ``currents``; None if the integration diverged
+        (the arm is reset to ``initial_positions``)."""
         try:
-            truth = self.sim.step(currents)
+            return self.sim.step(currents)
         except FloatingPointError as err:
             self.timing["divergence_resets"] += 1
             self.get_logger().error(
@@ -465,7 +488,11 @@ class SimNode(Node):
                 f"({self.timing['divergence_resets']} divergence resets so far)"
             )
             self.sim.reset(self.initial_positions, restart=False)
-            truth = None
+            return None
+
+    def release(self, truth: CycleTruth | None) -> None:
+        """Publish the next cycle's sensors, then the integrated cycle's truth (the sensors
+        first: they start the loop's next cycle)."""
         self.timing["steps"] += 1
         self.publish_sensors()
         self._fresh = True
@@ -489,9 +516,19 @@ class SimNode(Node):
             else:
                 self.timing["late_commands"] += 1  # an answer to a cycle already integrated
             return
-        self.command = currents
+        self.command, self.command_cycle = currents, msg.cycle
+        if 0 <= self.released - msg.cycle < SENT_KEPT:
+            self.latency.add(time.monotonic() - self._sent[msg.cycle % SENT_KEPT])
         if self.lockstep:
             self.advance(currents)
+        elif msg.cycle == self.sim.cycle and not self._ahead:
+            # the answer came before the deadline: integrate now, release at the deadline
+            self._ahead, self._ahead_truth = True, self.integrate(currents)
+
+    @property
+    def released(self) -> int:
+        """The cycle whose sensors went out last (one behind an integration ahead)."""
+        return self.sim.cycle - self._ahead
 
     def on_watchdog(self) -> None:
         """Lockstep, every resend_period: resend the sensors if no new cycle went out since
@@ -519,14 +556,19 @@ class SimNode(Node):
         if not self.context.ok():
             return
         due = int((time.monotonic() - self._t0) / self.sim.config.period)
-        first = self.sim.cycle
+        first = self.released
         steps = min(due - first, MAX_CATCH_UP)
         for _ in range(steps):
+            if self._ahead:
+                self._ahead = False
+                self.release(self._ahead_truth)
+                continue
+            self.timing["stale_command_steps"] += 1  # a missed cycle of the loop
             self.advance(self.command)
         # cycle c is late if integrated more than one period after its deadline (c + 1) T
         self.timing["late_periods"] += max(0, min(first + steps, due - 1) - first)
         self.timing["elapsed_periods"] = due
-        self.timing["lost_periods"] = max(0, due - self.sim.cycle)
+        self.timing["lost_periods"] = max(0, due - self.released)
 
     # --- services -----------------------------------------------------------------------
     def on_reset(self, request, response):
@@ -544,6 +586,7 @@ class SimNode(Node):
             return response
         response.success, response.joint_positions_used = True, used.tolist()
         response.message = f"reset: cycle 0, seed {self.sim.seed}"
+        self._ahead, self.command_cycle = False, -1
         self._start_schedule()
         self.publish_sensors()
         self._fresh = True
