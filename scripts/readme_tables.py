@@ -143,14 +143,15 @@ def _interfaces(node: Any, name: str, namespace: str) -> dict[str, list[str]]:
 
 
 def _settled_interfaces(
-    reader: Any, name: str, namespace: str, deadline: float
+    reader: Any, name: str, namespace: str, deadline: float, publishes: bool = True
 ) -> dict[str, list[str]]:
-    """The node's interfaces once discovery has shown the same set twice, 0.5 s apart."""
+    """The node's interfaces once discovery has shown the same set twice, 0.5 s apart (and,
+    if ``publishes``, with at least one publisher)."""
     previous = None
     while time.monotonic() < deadline:
         if (name, namespace) in reader.get_node_names_and_namespaces():
             current = _interfaces(reader, name, namespace)
-            if current == previous and current["publishes"]:
+            if current == previous and (current["publishes"] or not publishes):
                 return current
             previous = current
         time.sleep(0.5)
@@ -190,8 +191,12 @@ def read_graph(timeout: float = 60.0) -> dict[tuple[str, str], dict[str, list[st
             graph = {}
             deadline = time.monotonic() + timeout
             for pkg, exe, module in nodes:
-                node_name = importlib.import_module(module).NODE_NAME
-                graph[(pkg, exe)] = _settled_interfaces(reader, node_name, namespace, deadline)
+                node_module = importlib.import_module(module)
+                kinds = _settled_interfaces(reader, node_module.NODE_NAME, namespace, deadline)
+                for companion in getattr(node_module, "COMPANION_NODES", ()):
+                    extra = _settled_interfaces(reader, companion, namespace, deadline, False)
+                    kinds = {k: sorted(v + extra[k]) for k, v in kinds.items()}
+                graph[(pkg, exe)] = kinds
             return graph
         finally:
             reader.destroy_node()

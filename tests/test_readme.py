@@ -46,3 +46,21 @@ def test_node_graph_is_current():
     assert tables.section(README.read_text(), "node-graph") == tables.graph_table(
         tables.read_graph()
     ), "README node graph is out of date: run python scripts/readme_tables.py --write"
+
+
+def test_no_merge_conflict_markers():
+    """No tracked text file keeps a merge conflict (one README once did)."""
+    root = Path(__file__).resolve().parents[1]
+    tracked = subprocess.run(
+        ["git", "ls-files"], cwd=root, capture_output=True, text=True, check=True
+    ).stdout.split()
+    markers = ("<<<<<<< ", ">>>>>>> ", "=======\n")
+    found = []
+    for name in tracked:
+        path = root / name
+        if path.suffix in {".png", ".npz"} or not path.is_file():
+            continue
+        for number, line in enumerate(path.read_text(errors="replace").splitlines(True), 1):
+            if line.startswith(markers):
+                found.append(f"{name}:{number}")
+    assert not found, f"merge conflict markers at {found}"

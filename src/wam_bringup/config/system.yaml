@@ -16,9 +16,9 @@ nodes:
 
 # Process layouts: nodes listed in a group share one process (wam_bringup node_container,
 # one EventsExecutor), the others run in processes of their own. "loop" (default) puts the
-# nodes of the 1 kHz chain driver -> estimator -> controller together (jr3_node apart: its
-# calibration service collects readings inside its callback, which would stall the chain);
-# benchmarks/bench_system.py measures both layouts.
+# nodes of the 1 kHz chain driver -> estimator, JR3 -> controller together, so the loop takes
+# two processes (the simulator, the robot's stand-in, is the other) on the two cores;
+# benchmarks/bench_system.py measures the layouts.
 layout: loop
 # The processes of these nodes form the 1 kHz loop: run_task --realtime-priority N and the
 # system benchmark start them under SCHED_FIFO priority N (chrt -f N) where permitted.
@@ -26,7 +26,7 @@ loop_nodes: [sim_node, stg_driver_node, velocity_estimator_node, jr3_node, contr
 layouts:
   separate: {}
   loop:
-    loop: [stg_driver_node, velocity_estimator_node, controller_node]
+    loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
 
 # Launch arguments (ros2 launch wam_bringup sim.launch.py NAME:=VALUE) and main-job options:
 # each sets the listed parameter of the listed nodes.

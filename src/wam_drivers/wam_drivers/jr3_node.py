@@ -13,6 +13,9 @@ is event-driven) and published, with the raw reading's stamp, as
   is the sum of the two contacts' wrenches (the sensor cannot tell them apart;
   :func:`wam_drivers.gravity_compensation.split_two_contacts` splits it given the normals).
 
+Each is published only while something subscribes (no CPU of the 1 kHz loop for a topic
+nobody reads).
+
 The orientation ``E`` comes from the forward kinematics of the one WAM model. The payload
 (m, m·CoM) and bias come from ``calibration_file`` when it exists, else from the
 ``default_*`` parameters (the thesis' values, zero bias; a warning says so).
@@ -24,10 +27,11 @@ moves it through poses, runs the RLS of :mod:`wam_drivers.calibration` until
 ``min_samples`` are in and the poses excite every parameter (or the timeout), checks the
 conditioning and the fit, then applies the result and saves it to ``calibration_file``. A
 failed calibration changes nothing and says why. A service reply in rclpy must come from its
-callback, and the EventsExecutor runs one callback at a time, so while collecting, the
-callback itself takes the readings and joint states from the two subscriptions and handles
-them exactly as the executor would (compensated output keeps flowing; /diagnostics is
-published from the loop too; parameter changes wait until the reply).
+callback, which waits for the whole collection, and the EventsExecutor runs one callback at a
+time (for every node of a ``node_container``). So the service belongs to a companion node,
+``jr3_node_calibration``, spun by its own thread: its callback waits while the node's normal
+callbacks collect the readings, and nothing else in the process stalls (compensated output,
+/diagnostics and parameters keep working, and the 1 kHz chain may share the process).
 
 Rejected and counted on /diagnostics: non-finite readings or angles, wrong lengths or joint
 names, a wrench in another frame, stamps before the newest of their stream. A repeat of the
@@ -38,12 +42,14 @@ from __future__ import annotations
 
 import math
 import os
+import threading
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
@@ -70,11 +76,13 @@ from wam_drivers.stamps import DuplicateStampError, StampOrder
 from wam_interfaces.srv import CalibrateForceSensor
 
 NODE_NAME = "jr3_node"
+CALIBRATION_NODE_NAME = f"{NODE_NAME}_calibration"  # serves wam/ft/calibrate (docstring)
+COMPANION_NODES = (CALIBRATION_NODE_NAME,)  # the executable's other nodes
 PACKAGE = "wam_drivers"
 PUBLISHED = LOOP_PUBLISHED
 RECEIVED = loop_received(10)
 EXCITATION_CHECK_EVERY = 100  # samples between excitation checks once min_samples are in
-IDLE_SLEEP = 2e-4  # s between polls of the subscriptions while calibrating
+STOP_POLL = 0.1  # s: how often a waiting calibration checks for a stop request
 PARAMETERS = {
     "payload": Spec(
         "Probe on the sensor (the model's FK and names).", choices=payload_names(), read_only=True
@@ -159,9 +167,17 @@ class Jr3Node(Node):
         )
         self._load_calibration()
         self.calibrator: PayloadCalibrator | None = None  # collecting while not None
+        self._collection = threading.Lock()  # the calibrator between loop and service thread
+        self._collected = threading.Event()  # enough readings, exciting every parameter
+        self._min_samples = 0
         self._still = False
         self._make_interfaces()
         log_interfaces(self)
+        self._calibration_node = CalibrationServiceNode(self)
+
+    def destroy_node(self) -> None:
+        self._calibration_node.stop()
+        super().destroy_node()
 
     # --- set-up ------------------------------------------------------------------------
     def _apply_parameters(self, values: dict[str, Any]) -> None:
@@ -211,9 +227,6 @@ class Jr3Node(Node):
         )
         self.state_sub = self.create_subscription(
             JointState, names.JOINT_STATES_TOPIC, self.on_joint_states, RECEIVED
-        )
-        self.create_service(
-            CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, self.on_calibrate
         )
         self.raw_stamps, self.state_stamps = StampOrder(math.inf), StampOrder(math.inf)
         self.q: np.ndarray | None = None
@@ -282,16 +295,33 @@ class Jr3Node(Node):
             (self.compensated_msg, compensated, self.compensated_pub),
             (self.contact_msg, contact, self.contact_pub),
         ):
-            msg.header.stamp = header.stamp
-            _set_wrench(msg.wrench, values)
-            pub.publish(msg)
+            if pub.get_subscription_count():  # no message for a topic nobody reads
+                msg.header.stamp = header.stamp
+                _set_wrench(msg.wrench, values)
+                pub.publish(msg)
         self.status["published"] += 1
         if self.calibrator is not None and self._still:
-            self.calibrator.add(self.compensator.gravity_sensor, raw)
-            self.status["calibration_samples"] = self.calibrator.samples
+            self._add_reading(raw)
+
+    def _add_reading(self, raw: np.ndarray) -> None:
+        """One reading at rest into the running calibration; signals the service once
+        enough readings excite every parameter (checked every EXCITATION_CHECK_EVERY)."""
+        with self._collection:
+            calibrator = self.calibrator
+            if calibrator is None:
+                return
+            calibrator.add(self.compensator.gravity_sensor, raw)
+            n = self.status["calibration_samples"] = calibrator.samples
+            if (
+                n >= self._min_samples
+                and (n - self._min_samples) % EXCITATION_CHECK_EVERY == 0
+                and calibrator.excitation()[0] <= calibrator.max_condition
+            ):
+                self._collected.set()
 
     # --- calibration -------------------------------------------------------------------
     def on_calibrate(self, request, response):
+        """``wam/ft/calibrate`` (called on the companion node's thread): collect, then fit."""
         s = self.calibration_settings
         response.success = False
         if not (math.isfinite(request.timeout) and request.timeout >= 0.0):
@@ -306,41 +336,19 @@ class Jr3Node(Node):
         self.get_logger().info(
             f"calibrating: collecting {min_samples} readings at rest (timeout {timeout:g} s)"
         )
-        self.stillness.reset()
-        self._still = False
-        self.calibrator = calibrator
-        try:
-            self._collect(calibrator, min_samples, timeout)
-        finally:
+        with self._collection:
+            self.stillness.reset()
+            self._still = False
+            self._collected.clear()
+            self._min_samples = min_samples
+            self.calibrator = calibrator
+        end = time.monotonic() + timeout
+        while not stop_requested() and (left := end - time.monotonic()) > 0.0:
+            if self._collected.wait(min(left, STOP_POLL)):
+                break
+        with self._collection:
             self.calibrator = None
         return self._finish(calibrator, min_samples, response)
-
-    def _collect(self, calibrator: PayloadCalibrator, min_samples: int, timeout: float) -> None:
-        """Handle readings and joint states from inside the service callback until enough
-        readings at rest excite every parameter, or ``timeout`` s passed."""
-        now = time.monotonic()
-        end, next_report = now + timeout, now
-        checked = 0
-        streams = ((self.raw_sub, self.on_raw), (self.state_sub, self.on_joint_states))
-        while now < end and not stop_requested():
-            idle = True
-            for sub, handle in streams:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is not None:
-                    handle(taken[0])
-                    idle = False
-            n = calibrator.samples
-            if n >= min_samples and n - checked >= EXCITATION_CHECK_EVERY:
-                checked = n
-                if calibrator.excitation()[0] <= calibrator.max_condition:
-                    return
-            now = time.monotonic()
-            if now >= next_report:  # the executor's diagnostics timer is blocked meanwhile
-                self.diagnostics_timer.callback()
-                next_report = now + self.diagnostics_timer.timer_period_ns * 1e-9
-            if idle:
-                time.sleep(IDLE_SLEEP)
 
     def _finish(self, calibrator: PayloadCalibrator, min_samples: int, response):
         response.samples = calibrator.samples
@@ -371,6 +379,33 @@ class Jr3Node(Node):
         )
         self.get_logger().info(response.message)
         return response
+
+
+class CalibrationServiceNode(Node):
+    """``jr3_node_calibration``: serves ``wam/ft/calibrate`` for a :class:`Jr3Node` from a
+    thread of its own (the reply waits for the whole collection; see the module docstring)."""
+
+    def __init__(self, jr3: Jr3Node) -> None:
+        super().__init__(CALIBRATION_NODE_NAME, namespace=jr3.get_namespace())
+        self.create_service(
+            CalibrateForceSensor, names.CALIBRATE_FORCE_SENSOR_SERVICE, jr3.on_calibrate
+        )
+        self._executor = SingleThreadedExecutor()
+        self._executor.add_node(self)
+        self._stopping = threading.Event()
+        self._thread = threading.Thread(target=self._spin, name="jr3_calibration", daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        while self.context.ok() and not self._stopping.is_set():
+            self._executor.spin_once(timeout_sec=STOP_POLL)
+
+    def stop(self) -> None:
+        """End the thread (a waiting calibration returns once the process stops)."""
+        self._stopping.set()
+        self._thread.join(timeout=2.0)
+        self._executor.shutdown(timeout_sec=1.0)
+        self.destroy_node()
 
 
 def main() -> None:

@@ -281,7 +281,10 @@ class ControllerNode(Node):
             self._report(outcome)
 
     def publish_reference(self, stamp: Any, cycle: int) -> None:
-        """The reference this cycle's command tracked (``wam/hybrid_control/reference``)."""
+        """The reference this cycle's command tracked (``wam/hybrid_control/reference``),
+        if anything subscribes (it costs the 1 kHz loop CPU otherwise)."""
+        if not self.reference_pub.get_subscription_count():
+            return
         c, msg = self.controller, self.reference
         ref = c.reference
         msg.header.stamp, msg.cycle = stamp, cycle

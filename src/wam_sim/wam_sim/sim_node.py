@@ -20,6 +20,11 @@ every header; ``/clock`` is published too, but nodes need not use sim time):
   ``1 / tf_publish_rate`` of sim time; ``/tf_static`` and ``/robot_description`` (the URDF,
   ``std_msgs/String``) once, transient local (latched).
 
+The ground truth, ``/tf`` and ``/clock`` are built and published only while something
+subscribes (the matched subscriptions are counted each cycle, 1 µs): each publication costs
+the 1 kHz loop tens of µs of CPU, for a topic that only a recorder, a test or a node with
+``use_sim_time`` reads.
+
 Timing: ``lockstep`` integrates cycle k when a valid ``MotorCurrentCommand`` with ``cycle = k``
 arrives; while waiting, the sensors of cycle k are republished every ``resend_period``
 (counted as waits). With ``command_timeout`` = 0 (default) it waits indefinitely, so a run
@@ -418,8 +423,9 @@ class SimNode(Node):
         """/clock, encoder counts and the raw JR3 wrench of the current cycle."""
         sim = self.sim
         stamp = self.stamp(sim.cycle)
-        self.clock_msg.clock = stamp
-        self.clock_pub.publish(self.clock_msg)
+        if self.clock_pub.get_subscription_count():  # nodes with use_sim_time
+            self.clock_msg.clock = stamp
+            self.clock_pub.publish(self.clock_msg)
         counts = self.counts_msg
         counts.header.stamp, counts.cycle = stamp, sim.cycle
         counts.counts = sim.counts.astype(np.int32).tolist()
@@ -432,14 +438,34 @@ class SimNode(Node):
         self._sent[sim.cycle % SENT_KEPT] = time.monotonic()
 
     def publish_truth(self, truth: CycleTruth) -> None:
+        """The integrated cycle's ground truth, on the topics someone subscribes to (no
+        message is built for a topic nobody reads: the loop's CPU goes to the loop)."""
         stamp = self.stamp(truth.cycle)
-        state, acceleration = self.state_msg, self.acceleration_msg
-        state.header.stamp = acceleration.header.stamp = stamp
-        state.position, state.velocity = truth.positions.tolist(), truth.velocities.tolist()
-        state.effort = truth.torques.tolist()
-        acceleration.acceleration = truth.accelerations.tolist()
-        self.state_pub.publish(state)
-        self.acceleration_pub.publish(acceleration)
+        if self.state_pub.get_subscription_count():
+            state = self.state_msg
+            state.header.stamp = stamp
+            state.position, state.velocity = truth.positions.tolist(), truth.velocities.tolist()
+            state.effort = truth.torques.tolist()
+            self.state_pub.publish(state)
+        if self.acceleration_pub.get_subscription_count():
+            acceleration = self.acceleration_msg
+            acceleration.header.stamp = stamp
+            acceleration.acceleration = truth.accelerations.tolist()
+            self.acceleration_pub.publish(acceleration)
+        contact_pubs = [p for p in self.contact_pubs if p.get_subscription_count()]
+        if contact_pubs:
+            self.publish_contact_wrenches(truth, stamp)
+        for impact in truth.impacts:
+            self.publish_impulses(truth, impact)
+        if (
+            self.tf_every
+            and truth.cycle % self.tf_every == 0
+            and self.tf_pub.get_subscription_count()
+        ):
+            moving = self.transforms.moving_transforms(truth.positions)
+            self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
+
+    def publish_contact_wrenches(self, truth: CycleTruth, stamp: Time) -> None:
         forces = truth.contact_forces[:, None] * truth.contact_normals
         torques = np.cross(truth.contact_points, forces)
         for i in range(len(truth.contact_forces)):
@@ -449,11 +475,6 @@ class SimNode(Node):
             w.force.x, w.force.y, w.force.z = forces[i].tolist()
             w.torque.x, w.torque.y, w.torque.z = torques[i].tolist()
             self.contact_pubs[i].publish(msg)
-        for impact in truth.impacts:
-            self.publish_impulses(truth, impact)
-        if self.tf_every and truth.cycle % self.tf_every == 0:
-            moving = self.transforms.moving_transforms(truth.positions)
-            self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
 
     def publish_impulses(self, truth: CycleTruth, impact: Impact) -> None:
         """The impulses of one impact, per contact that took one, stamped at its instant."""
