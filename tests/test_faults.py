@@ -477,7 +477,7 @@ def _running(pid: int, command: str) -> bool:
     return state != "Z" and command in cmdline
 
 
-def test_sigint_on_the_main_job(start_node, tmp_path):
+def test_sigint_on_the_main_job(start_node, tmp_path, calibrated_ros_home):
     before = _shm()
     job = start_node("wam_bringup", "run_task", "--calibration", "skip", "--disturbances",
                      "none", "--output-dir", str(tmp_path))  # fmt: skip

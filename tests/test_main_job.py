@@ -16,10 +16,7 @@ import pytest
 from wam_bringup.bag import topic_counts
 
 
-def test_plane_task_runs_end_to_end(run_executable, tmp_path: Path, monkeypatch, jr3_calibration):
-    # jr3_node loads $ROS_HOME/wam_drivers/jr3_calibration.yaml: the simulator's payload/bias
-    monkeypatch.setenv("ROS_HOME", str(tmp_path / "ros_home"))
-    jr3_calibration(tmp_path / "ros_home" / "wam_drivers" / "jr3_calibration.yaml")
+def test_plane_task_runs_end_to_end(run_executable, tmp_path: Path, calibrated_ros_home):
     result = run_executable(
         "wam_bringup",
         "run_task",

@@ -13,7 +13,7 @@ from pathlib import Path
 from wam_bringup.scenarios import SCENARIOS
 
 
-def test_transition_keeps_force_bounded(run_executable, tmp_path: Path):
+def test_transition_keeps_force_bounded(run_executable, tmp_path: Path, calibrated_ros_home):
     result = run_executable(
         "wam_bringup", "run_task", "--scenario", "transition", "--calibration", "skip",
         "--disturbances", "none", "--output-dir", str(tmp_path), timeout=1200,
