@@ -1,9 +1,10 @@
 """System benchmark: the full node set's closed loop, per process layout, in one run.
 
-For each layout of ``config/system.yaml`` (``loop``: driver, estimator and controller share
-one process; ``separate``: one process per node) it starts the main job's node set with the
-controller holding the arm, and measures over a window after a warm-up, from the simulator's
-own counters on /diagnostics (no 1 kHz probe that would take CPU from the loop):
+For each layout of ``config/system.yaml`` (``loop``: driver, estimator, JR3 node and
+controller share one process; ``separate``: one process per node) it starts the main job's
+node set with the controller holding the arm, and measures over a window (after the loop's
+first cycle and a warm-up) from the simulator's own counters on /diagnostics (no 1 kHz probe
+that would take CPU from the loop):
 
 * lockstep: steps per wall-clock second, i.e. the real-time factor (1 kHz = 1.0);
 * real time (1 kHz on the wall clock): achieved rate, missed cycles (cycles the simulator
@@ -37,6 +38,7 @@ from wam_bringup.system import loop_nodes, node_set, processes
 from wam_description import names
 
 PERIOD = 1e-3
+START_TIMEOUT = 120.0  # s for the loop's first cycle (discovery across the processes)
 
 
 class SimReports:
@@ -82,6 +84,11 @@ def measure(
         executor = EventsExecutor()
         executor.add_node(node)
         try:
+            started_at = time.monotonic()
+            while not any(v["steps"] > 0 for _, v in reports.reports):  # the loop runs
+                if time.monotonic() - started_at > START_TIMEOUT:
+                    raise RuntimeError(f"{layout} {timing}: the loop did not start")
+                spin(executor, 0.2)
             spin(executor, warmup)
             cpu0 = {p.name: cpu_seconds(p.pid) for p in started}
             t0 = time.monotonic()
@@ -102,8 +109,8 @@ def measure(
         "rate": steps / (t_last - t_first),
         "real_time_factor": steps * PERIOD / (t_last - t_first),
         "missed_percent": 100.0 * missed / max(steps, 1),
-        "latency_ms": [float(np.median(lat[:, 0])), float(lat[:, 1].max()),
-                       float(lat[:, 2].max())],
+        "latency_ms": [float(np.nanmedian(lat[:, 0])), float(np.nanmax(lat[:, 1])),
+                       float(np.nanmax(lat[:, 2]))],
         "cpu_percent": {k: 100.0 * v for k, v in cpu.items()},
     }  # fmt: skip
 
