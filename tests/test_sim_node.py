@@ -384,6 +384,33 @@ def test_real_time_runs_on_absolute_deadlines(start_node, ros_node):
     assert node.alive()
 
 
+def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_node):
+    """Real time: a cycle integrated with a command that does not answer it is a missed cycle
+    (a stale-command step) and /diagnostics reports the sensors-to-answer latency. Unanswered,
+    every cycle is missed; answered by the test's controller, not all are."""
+    start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    loop = Lockstep(ros_node)
+    loop.answer = False
+    latency: dict[str, float] = {}
+
+    def on_diagnostics(msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name.endswith("sim_node: command latency"):
+                latency.update({v.key: float(v.value) for v in status.values})
+
+    ros_node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, on_diagnostics, 10)
+    spin_until(ros_node, lambda: loop.timing.get("steps", 0) >= 500 and latency, timeout=30.0)
+    unanswered = dict(loop.timing)  # one report: its counters are consistent
+    assert unanswered["stale_command_steps"] == unanswered["steps"]
+    assert math.isnan(latency["latency_p50_ms"])
+    loop.answer = True
+    spin_until(ros_node, lambda: loop.timing["steps"] >= unanswered["steps"] + 3000, timeout=60.0)
+    answered = {k: loop.timing[k] - unanswered[k] for k in ("steps", "stale_command_steps")}
+    print(f"answered by the test: {answered}, latency {latency}")
+    assert answered["stale_command_steps"] < answered["steps"]
+    assert 0.0 < latency["latency_p50_ms"] <= latency["latency_p99_ms"] < 1000.0
+
+
 def test_real_time_sigint_exits_cleanly(start_node, ros_node):
     node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
     seen = Watcher(ros_node)
