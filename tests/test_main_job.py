@@ -41,6 +41,10 @@ def test_plane_task_runs_end_to_end(run_executable, tmp_path: Path, calibrated_r
     assert analysis["rms_joint_error"] < 5e-3
     assert analysis["rms_force_error"] < 0.1 * analysis["mean_desired_force"]
     assert analysis["tip_height_spread"] < 1e-4
+    sim_timing = analysis["simulator_timing"]  # the simulator's last report in the bag
+    assert sim_timing["steps"] > 1000 and sim_timing["stale_command_steps"] == 0  # lockstep
+    assert 0.0 < sim_timing["latency_p50_ms"] <= sim_timing["latency_p99_ms"]
+    assert "stale-command steps (sim)" in result.stdout
     for figure in ("joints", "contact_force", "tip_path", "velocity_estimate"):
         assert (run_dir / f"{figure}.png").stat().st_size > 10_000
     assert "RMS joint error" in result.stdout and "real-time factor" in result.stdout

@@ -104,7 +104,7 @@ def test_layouts_group_the_loop_nodes():
     shared = [p for p in loop if p.shared]
     assert len(shared) == 1 and shared[0].executable == "node_container"
     assert [n.executable for n in shared[0].nodes] == [
-        "stg_driver_node", "velocity_estimator_node", "controller_node"
+        "stg_driver_node", "velocity_estimator_node", "jr3_node", "controller_node"
     ]  # fmt: skip
     assert sum(len(p.nodes) for p in loop) == len(node_set())
     with pytest.raises(InputError, match="layout 'fast' is not one of"):

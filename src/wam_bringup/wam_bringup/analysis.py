@@ -11,7 +11,9 @@ the figures and ``summary`` of a run. All comparisons are by control cycle ``k``
 * constraint violation: the surfaces' gaps of the true configuration (m);
 * velocity estimate: ``wam/joint_states_estimated`` minus the true joint velocities;
 * real-time factor: sim time advanced per wall-clock second (receive stamps), and missed
-  cycles: cycles whose torque command never arrived.
+  cycles: cycles whose torque command never arrived; and the simulator's own count from its
+  last /diagnostics report (``simulator_timing``: in real time, the cycles it integrated with
+  a command that did not answer them, and the sensors-to-answer latency).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from wam_description.model import shared_model
 
 PERIOD = 1e-3  # s
 PRESSING = 1.0  # N: desired normal forces from which on the contact must hold
+SIM_TIMING_STATUSES = ("sim_node: timing", "sim_node: command latency")  # sim_node's reports
 
 
 def recorded_topics(contacts: int) -> list[str]:
@@ -64,16 +67,24 @@ class Run:
         self.series: dict[str, dict[int, Any]] = defaultdict(dict)
         self.receive: dict[int, int] = {}  # cycle -> receive time (ns) of its true state
         self.description = ""
+        self.sim_timing: dict[str, float] = {}  # the simulator's last timing report
         truth = names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC
         for item in read_bag(bag):
             msg = item.message
             if item.topic.endswith(names.ROBOT_DESCRIPTION_TOPIC):
                 self.description = msg.data
+            elif item.topic.endswith(names.DIAGNOSTICS_TOPIC):
+                self._read_sim_timing(msg)
             elif hasattr(msg, "header"):
                 k = _cycle(msg.header.stamp)
                 self.series[item.topic][k] = msg
                 if item.topic.endswith(truth):
                     self.receive[k] = item.timestamp_ns
+
+    def _read_sim_timing(self, msg: Any) -> None:
+        for status in msg.status:
+            if status.name.endswith(SIM_TIMING_STATUSES):
+                self.sim_timing.update({v.key: float(v.value) for v in status.values})
 
     def get(self, name: str) -> dict[int, Any]:
         """Messages of topic ``name`` (relative, a names constant) by cycle, in whatever
@@ -195,6 +206,7 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
         "rms_measured_force_error": _rms((measured_normal - desired_force)[contact]),
         "rms_velocity_estimate_error": _rms(np.nan_to_num(s["v_est"] - s["v"])[active]),
         "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) else 0.0,
+        "simulator_timing": run.sim_timing,
     }  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
     summary["figures"] = [str(p) for p in figures(s, contact, true_normal, measured_normal,
@@ -342,10 +354,22 @@ def summary_table(summary: dict) -> str:
         ("RMS velocity-estimate error", number("rms_velocity_estimate_error", fmt=".4f") + " r/s"),
         ("real-time factor", number("real_time_factor", fmt=".2f")),
         ("missed cycles", f"{a.get('missed_cycles', 'n/a')} of {a.get('cycles', 'n/a')}"),
+        ("stale-command steps (sim)", _stale_steps(a.get("simulator_timing", {}))),
         ("JR3 calibration", f"m = {cal.get('mass', nan):.4f} kg, m·c = {com} kg·m"),
     ]
     width = max(len(k) for k, _ in rows)
     return "\n".join(f"  {k:<{width}}  {v}" for k, v in rows)
+
+
+def _stale_steps(timing: dict[str, float]) -> str:
+    """The simulator's count of cycles integrated with a command not answering them."""
+    if "steps" not in timing:
+        return "n/a (no simulator report recorded)"
+    stale, steps = int(timing["stale_command_steps"]), int(timing["steps"])
+    return (
+        f"{stale} of {steps}, answer latency p50/p99 {timing.get('latency_p50_ms', np.nan):.2f}/"
+        f"{timing.get('latency_p99_ms', np.nan):.2f} ms"
+    )
 
 
 def transition_analysis(bag: Path) -> dict:
