@@ -544,7 +544,9 @@ class SimNode(Node):
             self.advance(currents)
         elif msg.cycle == self.sim.cycle and not self._ahead:
             # the answer came before the deadline: integrate now, release at the deadline
-            self._ahead, self._ahead_truth = True, self.integrate(currents)
+            truth = self.integrate(currents)
+            if truth is not None:  # (a divergence reset the arm: nothing is ahead)
+                self._ahead, self._ahead_truth = True, truth
 
     @property
     def released(self) -> int:
