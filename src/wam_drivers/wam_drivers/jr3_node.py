@@ -13,8 +13,8 @@ is event-driven) and published, with the raw reading's stamp, as
   is the sum of the two contacts' wrenches (the sensor cannot tell them apart;
   :func:`wam_drivers.gravity_compensation.split_two_contacts` splits it given the normals).
 
-Each is published only while something subscribes (no CPU of the 1 kHz loop for a topic
-nobody reads).
+``wam/ft/compensated`` is published only while something subscribes (no CPU of the 1 kHz
+loop for a topic nobody reads); the contact wrench, the controller's input, always.
 
 The orientation ``E`` comes from the forward kinematics of the one WAM model. The payload
 (m, m·CoM) and bias come from ``calibration_file`` when it exists, else from the
@@ -291,14 +291,15 @@ class Jr3Node(Node):
 
     def process(self, raw: np.ndarray, header) -> None:
         compensated, contact = self.compensator.compensate(self.q, raw)
-        for msg, values, pub in (
-            (self.compensated_msg, compensated, self.compensated_pub),
-            (self.contact_msg, contact, self.contact_pub),
-        ):
-            if pub.get_subscription_count():  # no message for a topic nobody reads
-                msg.header.stamp = header.stamp
-                _set_wrench(msg.wrench, values)
-                pub.publish(msg)
+        msg = self.contact_msg  # the controller's input: always
+        msg.header.stamp = header.stamp
+        _set_wrench(msg.wrench, contact)
+        self.contact_pub.publish(msg)
+        if self.compensated_pub.get_subscription_count():  # no message for nobody
+            msg = self.compensated_msg
+            msg.header.stamp = header.stamp
+            _set_wrench(msg.wrench, compensated)
+            self.compensated_pub.publish(msg)
         self.status["published"] += 1
         if self.calibrator is not None and self._still:
             self._add_reading(raw)
