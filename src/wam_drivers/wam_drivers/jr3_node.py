@@ -291,15 +291,15 @@ class Jr3Node(Node):
 
     def process(self, raw: np.ndarray, header) -> None:
         compensated, contact = self.compensator.compensate(self.q, raw)
-        msg = self.contact_msg  # the controller's input: always
-        msg.header.stamp = header.stamp
-        _set_wrench(msg.wrench, contact)
-        self.contact_pub.publish(msg)
         if self.compensated_pub.get_subscription_count():  # no message for nobody
             msg = self.compensated_msg
             msg.header.stamp = header.stamp
             _set_wrench(msg.wrench, compensated)
             self.compensated_pub.publish(msg)
+        msg = self.contact_msg  # the controller's input: always, and last of the two
+        msg.header.stamp = header.stamp
+        _set_wrench(msg.wrench, contact)
+        self.contact_pub.publish(msg)
         self.status["published"] += 1
         if self.calibrator is not None and self._still:
             self._add_reading(raw)
