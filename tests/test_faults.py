@@ -427,11 +427,13 @@ def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop
     assert not reply.success and "outputs are off" in reply.message, reply.message
     obs.enable()
     enabled = obs.cycle
-    wait_for(lambda: len([k for k in obs.reference_positions if k > enabled]) > 50, "holding")
+    # the observer's cycle may lag the loop (lockstep runs ~800 cycles/s): judge the hold
+    # from 100 cycles after the enable was seen on
+    wait_for(lambda: len([k for k in obs.reference_positions if k > enabled]) > 200, "holding")
     after = sorted(k for k in obs.reference_positions if k > enabled)
     # the hold target is fixed after the enable, where the arm was then, not where it stopped
     target = obs.reference_positions[after[-1]]
-    for k in after[10:]:
+    for k in after[100:]:
         np.testing.assert_array_equal(obs.reference_positions[k], target)
     first = after[0]
     lying = obs.truth[first][0] if first in obs.truth else obs.q()
