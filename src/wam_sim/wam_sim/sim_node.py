@@ -298,7 +298,6 @@ class SimNode(Node):
             "late_periods": 0,
         }
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
-        self.command_cycle = -1  # the cycle it answers
         self.latency = CommandLatency()
         self._sent = [0.0] * SENT_KEPT  # when the sensors of the last cycles went out
         self._ahead = False  # real time: the current cycle integrated before its deadline
@@ -452,8 +451,7 @@ class SimNode(Node):
             acceleration.header.stamp = stamp
             acceleration.acceleration = truth.accelerations.tolist()
             self.acceleration_pub.publish(acceleration)
-        contact_pubs = [p for p in self.contact_pubs if p.get_subscription_count()]
-        if contact_pubs:
+        if any(p.get_subscription_count() for p in self.contact_pubs):
             self.publish_contact_wrenches(truth, stamp)
         for impact in truth.impacts:
             self.publish_impulses(truth, impact)
@@ -537,7 +535,7 @@ class SimNode(Node):
             else:
                 self.timing["late_commands"] += 1  # an answer to a cycle already integrated
             return
-        self.command, self.command_cycle = currents, msg.cycle
+        self.command = currents
         if 0 <= self.released - msg.cycle < SENT_KEPT:
             self.latency.add(time.monotonic() - self._sent[msg.cycle % SENT_KEPT])
         if self.lockstep:
@@ -609,7 +607,7 @@ class SimNode(Node):
             return response
         response.success, response.joint_positions_used = True, used.tolist()
         response.message = f"reset: cycle 0, seed {self.sim.seed}"
-        self._ahead, self.command_cycle = False, -1
+        self._ahead = False
         self._start_schedule()
         self.publish_sensors()
         self._fresh = True
