@@ -60,38 +60,50 @@ class Plant:
     def spin(self, seconds: float = 0.01) -> None:
         self.executor.spin_once(timeout_sec=seconds)
 
-    def publish(self) -> int:
-        sim, k = self.sim, self.sim.cycle
+    def stamp(self):
         stamp = self.node.get_clock().now().to_msg()
-        stamp.sec, stamp.nanosec = divmod(round(k * PERIOD * 1e9), 1_000_000_000)
-        if self.send_wrench:
-            w = contact_wrench(sim, sim.sample.forces, sim.sample.centres)
-            if self.wrench_override is not None:
-                w = self.wrench_override
-            msg = WrenchStamped()
-            msg.header.stamp, msg.header.frame_id = stamp, names.BASE_FRAME
-            msg.wrench = Wrench(
-                force=Vector3(x=w[0], y=w[1], z=w[2]), torque=Vector3(x=w[3], y=w[4], z=w[5])
-            )
-            self.wrench_pub.publish(msg)
-        state = JointState(name=list(names.JOINT_NAMES))
-        state.header.stamp = stamp
-        state.position, state.velocity = sim.q.tolist(), sim.v.tolist()
-        self.state_pub.publish(state)
-        return k
+        stamp.sec, stamp.nanosec = divmod(round(self.sim.cycle * PERIOD * 1e9), 1_000_000_000)
+        return stamp
 
-    def cycle(self, timeout: float = 5.0) -> None:
-        """One lockstep cycle: publish cycle k, wait for its command, integrate it."""
-        k = self.publish()
+    def publish_wrench(self) -> None:
+        sim = self.sim
+        w = contact_wrench(sim, sim.sample.forces, sim.sample.centres)
+        if self.wrench_override is not None:
+            w = self.wrench_override
+        msg = WrenchStamped()
+        msg.header.stamp, msg.header.frame_id = self.stamp(), names.BASE_FRAME
+        msg.wrench = Wrench(
+            force=Vector3(x=w[0], y=w[1], z=w[2]), torque=Vector3(x=w[3], y=w[4], z=w[5])
+        )
+        self.wrench_pub.publish(msg)
+
+    def publish_state(self) -> int:
+        state = JointState(name=list(names.JOINT_NAMES))
+        state.header.stamp = self.stamp()
+        state.position, state.velocity = self.sim.q.tolist(), self.sim.v.tolist()
+        self.state_pub.publish(state)
+        return self.sim.cycle
+
+    def publish(self) -> int:
+        if self.send_wrench:
+            self.publish_wrench()
+        return self.publish_state()
+
+    def wait_command(self, k: int, timeout: float = 5.0, resend: bool = True) -> None:
+        """Spin until the command of cycle ``k`` came (resending the state), then integrate."""
         deadline = time.monotonic() + timeout
         while k not in self.commands:
             if time.monotonic() > deadline:
                 pytest.fail(f"no torque command for cycle {k}")
             self.spin(0.05)
-            if k not in self.commands:
+            if k not in self.commands and resend:
                 self.publish()  # the state may have been dropped: send it again
         tau = np.array(self.commands.pop(k))
         self.truth.append(self.sim.step(self.sim.transmission.currents_for(tau)))
+
+    def cycle(self, timeout: float = 5.0) -> None:
+        """One lockstep cycle: publish cycle k, wait for its command, integrate it."""
+        self.wait_command(self.publish(), timeout)
 
     def run_until(self, future, max_cycles: int) -> None:
         for _ in range(max_cycles):
@@ -107,11 +119,17 @@ class Plant:
 
 @pytest.fixture
 def plane_plant(start_node, ros_node):
+    return make_plane_plant(start_node, ros_node)
+
+
+def make_plane_plant(start_node, ros_node, *parameters: str) -> Plant:
+    """controller_node (with ``-p`` ``parameters``) holding the simulated arm on the plane."""
     # the lockstep plant in this (Python) process may pause on a loaded machine: a 3 s state
     # timeout keeps the watchdog for the test that stops the states on purpose
     controller = start_node(
-        "wam_hybrid_control", "controller_node", "--ros-args", "-p", "state_timeout:=3.0"
-    )
+        "wam_hybrid_control", "controller_node", "--ros-args", "-p", "state_timeout:=3.0",
+        *parameters,
+    )  # fmt: skip
     sim = Simulator(SimulatorConfig(payload="pawn"))
     environment = plane_under_tip()
     sim.set_environment(environment)
@@ -283,6 +301,39 @@ def test_stale_wrench_aborts_into_the_hold(plane_plant):
         plant.cycle()  # holding: commands keep coming, the arm stops near where it was
     assert np.abs(plant.sim.v).max() < 1e-2
     assert np.abs(plant.sim.q - q_abort).max() < 0.05
+
+
+def test_contact_goal_waits_for_the_wrench_of_its_cycle(start_node, ros_node):
+    wait = 0.5
+    plant = make_plane_plant(start_node, ros_node, "-p", f"wrench_wait:={wait}")
+    _, result_future = send(plant, plane_goal(plant, seconds=2.0))
+    for _ in range(20):
+        plant.cycle()
+    # the state first: no command until its cycle's wrench comes, then at once
+    k = plant.publish_state()
+    end = time.monotonic() + 0.3
+    while time.monotonic() < end:
+        plant.spin(0.02)
+    assert k not in plant.commands
+    plant.publish_wrench()
+    plant.wait_command(k, timeout=1.0, resend=False)
+    # no wrench at all: answered after wrench_wait with the newest, then no more waits ...
+    plant.send_wrench = False
+    start = time.monotonic()
+    plant.cycle()
+    waited = time.monotonic() - start
+    assert wait <= waited < wait + 0.25 * wait + 0.5, waited
+    start = time.monotonic()
+    for _ in range(5):
+        plant.cycle()
+    assert time.monotonic() - start < wait, "a state waited again"
+    assert "no contact wrench of cycle" in plant.controller.output()
+    # ... and the goal's own check judges the wrench's age
+    plant.run_until(result_future, 50)
+    result = result_future.result()
+    assert result.status == GoalStatus.STATUS_ABORTED
+    assert "stale contact wrench (21 cycles old" in result.result.message, result.result.message
+    assert result.result.missed_control_cycles == 0
 
 
 def test_over_force_aborts(plane_plant):

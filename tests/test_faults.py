@@ -63,7 +63,7 @@ WATCHDOG_PERIOD = 0.25 * STATE_TIMEOUT  # its check timer (controller_node: stat
 COMMAND_TIMEOUT = 2.0  # s: a lockstep cycle waits this long for its torque command
 WATCHDOG_CYCLES = 4  # consecutive missed cycles that trip the driver's watchdog
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-CONTROLLER = ("-p", f"state_timeout:={STATE_TIMEOUT}")
+CONTROLLER = ("-p", f"state_timeout:={STATE_TIMEOUT}", "-p", "wrench_wait:=1.0")  # lockstep
 SPIKE_LEAD = 12  # cycles (below the controller's stale_cycles, 20)
 
 

@@ -221,7 +221,8 @@ def test_lockstep_positions_within_a_quantum_and_torques_within_dac_resolution(
         return sum(int(loop.driver.get(f"clamps.cable_limit.M{m}", 0)) for m in range(1, 5))
 
     spin_until(ros_node, lambda: clamps_reported() >= len(clamped), 10.0, "clamp counts")
-    assert loop.driver.get("missed_cycles", "0") == "0"  # every effort above answers its command
+    # every effort above answers its command
+    assert loop.driver.get("missed_cycles", "0") == "0", loop.driver.get("last_missed_cycle")
     assert loop.rejected.get("rejected_total", 0) == 0
     assert loop.driver["state"] == "enabled" and loop.level == DiagnosticStatus.OK
     assert sim.alive() and driver.alive()

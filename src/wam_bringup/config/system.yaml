@@ -42,10 +42,11 @@ arguments:
     choices: [lockstep, real_time]
     sets: {sim_node: timing_mode}
     # Per value: further parameters. In lockstep a cycle lasts as long as the slowest node
-    # needs (wall clock), so the wall-clock watchdogs get the time a loaded machine takes.
+    # needs (wall clock), so the wall-clock watchdogs get the time a loaded machine takes, and
+    # the controller waits for each cycle's contact wrench (the JR3 chain joins the handshake).
     values:
       lockstep:
-        controller_node: {state_timeout: 5.0}
+        controller_node: {state_timeout: 5.0, wrench_wait: 1.0}
         stg_driver_node: {command_timeout: 5.0}
       real_time: {}
   law:

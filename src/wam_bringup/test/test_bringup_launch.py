@@ -122,6 +122,7 @@ def test_node_set_applies_arguments_and_rejects_bad_ones():
         "payload": "dumbbell",
         "law": "fisher",
         "state_timeout": 5.0,
+        "wrench_wait": 1.0,
     }
     assert nodes["sim_node"].ros_arguments()[:3] == [
         "--ros-args",

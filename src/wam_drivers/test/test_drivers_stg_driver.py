@@ -122,6 +122,7 @@ def test_safety_latches_stop_and_watchdog_until_re_enabled():
     safety.command_applied()
     assert [safety.cycle_missed(str(i)) for i in range(3)] == [False, False, True]
     assert safety.state is OutputState.WATCHDOG_FAULT and "3 cycles" in safety.fault
+    assert safety.last_miss == "2"
     safety.command_applied()
     assert not safety.outputs_on  # a late command does not clear the fault
     assert "cleared watchdog fault" in safety.enable(True)

@@ -33,6 +33,7 @@ class OutputSafety:
         self.state = OutputState.ENABLED if enabled else OutputState.DISABLED
         self.fault = ""
         self.missed = 0  # consecutive missed cycles while enabled
+        self.last_miss = "none"  # why the last missed cycle was missed
         self.counts = {"missed_cycles": 0, "watchdog_trips": 0, "emergency_stops": 0}
 
     @property
@@ -64,6 +65,7 @@ class OutputSafety:
             return False
         self.missed += 1
         self.counts["missed_cycles"] += 1
+        self.last_miss = why
         if self.missed < self.watchdog_cycles:
             return False
         self.state = OutputState.WATCHDOG_FAULT

@@ -143,10 +143,13 @@ class StgDriver:
 
     # --- reports -----------------------------------------------------------------------
     def status(self) -> dict[str, str]:
-        """Counters for /diagnostics: state, fault, cycles, misses, trips, clamps per motor."""
-        values = {"state": self.safety.state.value, "fault": self.safety.fault or "none"}
+        """Counters for /diagnostics: state, fault, cycles, misses (and why the last one was
+        missed), trips, clamps per motor."""
+        safety = self.safety
+        values = {"state": safety.state.value, "fault": safety.fault or "none"}
         values.update({k: str(v) for k, v in self.counts.items()})
-        values.update({k: str(v) for k, v in self.safety.counts.items()})
+        values.update({k: str(v) for k, v in safety.counts.items()})
+        values["last_missed_cycle"] = safety.last_miss
         for kind, per_motor in self.output.clamps.items():
             for m, n in enumerate(per_motor.tolist()):
                 values[f"clamps.{kind}.M{m + 1}"] = str(n)

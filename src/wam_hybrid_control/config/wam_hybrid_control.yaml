@@ -19,6 +19,7 @@ controller_node:
     hold_kp: [400.0, 400.0, 400.0, 400.0]  # 1/s²: holding a pose with no goal (or after an abort)
     hold_kv: [40.0, 40.0, 40.0, 40.0]      # 1/s
     stale_cycles: 20               # a contact goal aborts when the newest wrench is older (cycles)
+    wrench_wait: 0.0               # s: a contact goal's state waits this long for its cycle's wrench (0: never)
     state_timeout: 0.1             # s (wall clock) without a joint state: a running goal aborts
     max_force: 40.0                # N: a contact force beyond it aborts the goal
     contact_loss_force: 0.5        # N: normal force below it while pressing is wanted ...

@@ -227,6 +227,20 @@ def test_over_force_aborts_into_the_hold():
     np.testing.assert_allclose(controller.hold_pose, q_abort)  # holds where it happened
 
 
+def test_over_force_judges_any_wrench_of_a_contact_goal_only():
+    _, path = plane_setup()
+    controller = HybridController(WAM, settings())  # max_force 40 N
+    spike = np.array([0.0, 30.0, -30.0, 0.0, 0.0, 0.0])  # |f| = 42.4 N
+    assert controller.over_force(spike) == ""  # holding: nothing to abort
+    goal = plane_goal(path, 5.0)
+    controller.start(goal)
+    assert controller.over_force(spike) == "contact force 42.4 N beyond max_force 40.0 N"
+    assert controller.over_force(0.9 * spike) == ""
+    rest = np.zeros(4)
+    controller.start(free_goal([0.0, 2.0], [goal.q[0]] * 2, [rest, rest], [rest, rest]))
+    assert controller.over_force(spike) == ""  # free motion: no contact force is wanted
+
+
 def test_stale_wrench_and_contact_loss_abort():
     sim, path = plane_setup()
     goal = plane_goal(path, 5.0)

@@ -12,6 +12,15 @@ recording shows desired against actual. A state
 of the cycle already answered (a resend) gets the same command again; an older one is rejected
 while a goal runs (with no goal, time going back is taken as a restarted source).
 
+During a contact goal with ``wrench_wait`` > 0 the state of cycle k waits for the contact
+wrench of cycle k, so the command uses the readings of one instant and, in lockstep, the JR3
+chain is part of the handshake (a contact run is as deterministic as a free one; without it a
+JR3 process slower than the loop delivers old wrenches, or none). A wait ends when the wrench
+comes, when a newer state comes first, or after ``wrench_wait`` s; the last two answer with
+the newest wrench, and no state waits again until a wrench catches up with the states
+(counted on /diagnostics: ``wrench_waits``, ``wrench_wait_timeouts``). The package default 0
+suits real time (the newest wrench at once); wam_bringup's lockstep sets it.
+
 Action ``wam/execute_hybrid_trajectory`` (``ExecuteHybridTrajectory``): a goal is validated
 (``wam_hybrid_control.execution``: lengths, finite values, increasing times, limits, first
 point within ``start_tolerance`` of the state, desired wrenches complying with the contact
@@ -38,7 +47,7 @@ parameters.
 from __future__ import annotations
 
 import time
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from geometry_msgs.msg import WrenchStamped
@@ -101,6 +110,14 @@ PARAMETERS = {
     "stale_cycles": Spec(
         "A contact goal aborts when the newest wrench is older (cycles).", 1, 100000
     ),
+    "wrench_wait": Spec(
+        "Contact goals: longest wall-clock time (s) the command of cycle k waits for the "
+        "contact wrench of cycle k (0: the newest wrench at once). Lockstep: the JR3 chain "
+        "joins the handshake.",
+        0.0,
+        60.0,
+        read_only=True,
+    ),
     "state_timeout": Spec(
         "Wall-clock s without a joint state that abort a running goal.", 1e-3, 60.0
     ),
@@ -152,6 +169,17 @@ def settings_from(values: dict[str, Any], effort_limit: np.ndarray) -> Controlle
     )
 
 
+class StateSample(NamedTuple):
+    """A validated joint state of ``cycle`` (stamp ``t``, s), received at monotonic ``since``."""
+
+    q: np.ndarray
+    v: np.ndarray
+    t: float
+    cycle: int
+    stamp: Any
+    since: float
+
+
 class ActiveGoal:
     """The goal handle being executed and the future its execute callback awaits."""
 
@@ -173,8 +201,17 @@ class ControllerNode(Node):
         self.q = self.v = self.wrench = None
         self.state_cycle = self.wrench_cycle = None
         self.state_wall = self.goal_wall = 0.0
+        self.waiting: StateSample | None = None  # a state waiting for its cycle's wrench
+        self.wrench_late = False  # no waits until a wrench catches up with the states
         self.active: ActiveGoal | None = None
-        self.status = {"commands": 0, "goals_succeeded": 0, "goals_aborted": 0, "goals_canceled": 0}
+        self.status = {
+            "commands": 0,
+            "goals_succeeded": 0,
+            "goals_aborted": 0,
+            "goals_canceled": 0,
+            "wrench_waits": 0,  # states that waited for their cycle's wrench
+            "wrench_wait_timeouts": 0,  # ... and were answered without it after wrench_wait
+        }
         self.command = JointTorqueCommand()
         self.pub = self.create_publisher(
             JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
@@ -200,6 +237,9 @@ class ControllerNode(Node):
             cancel_callback=self.on_cancel,
         )
         self.watchdog = self.create_timer(0.25 * float(p["state_timeout"]), self.check_state_age)
+        self.wrench_wait = float(p["wrench_wait"])
+        if self.wrench_wait > 0.0:
+            self.create_timer(0.25 * self.wrench_wait, self.check_wrench_wait)
         self.diagnostics_timer = publish_rejections_periodically(
             self, self.rejections, float(p["diagnostics_period"]), {"controller": self.status}
         )
@@ -241,6 +281,14 @@ class ControllerNode(Node):
             self.reject("contact_wrench", err)
             return
         self.wrench, self.wrench_cycle = wrench, self._cycle(msg.header.stamp)[1]
+        over = self.controller.over_force(wrench)
+        if over:  # at once: the next state's step might already see a newer wrench
+            self.controller.stop(self.q)
+            self._finish("aborted", over)
+        if self.state_cycle is None or self.wrench_cycle >= self.state_cycle:
+            self.wrench_late = False
+        if self.waiting is not None and self.wrench_cycle >= self.waiting.cycle:
+            self._answer(self.waiting)
 
     def _state(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
         q = joint_vector("joint_states_estimated.position", msg.name, msg.position)
@@ -255,7 +303,8 @@ class ControllerNode(Node):
         t, cycle = self._cycle(msg.header.stamp)
         if self.state_cycle is not None and cycle <= self.state_cycle:
             if cycle == self.state_cycle:  # a resend: our command may have been lost
-                self.pub.publish(self.command)
+                if self.command.cycle == cycle:
+                    self.pub.publish(self.command)
                 return
             if self.active is not None:
                 self.reject(
@@ -267,15 +316,51 @@ class ControllerNode(Node):
                 return
             self.get_logger().info(f"state time went back to cycle {cycle}: restarted source")
         self.q, self.v, self.state_cycle, self.state_wall = q, v, cycle, time.monotonic()
+        state = StateSample(q, v, t, cycle, msg.header.stamp, self.state_wall)
+        if self.waiting is not None:  # a newer state before the wrench: it is over a cycle late
+            self.waiting, self.wrench_late = None, True
+        elif self._waits_for_wrench(cycle):
+            self.status["wrench_waits"] += 1
+            self.waiting = state
+            return
+        self._answer(state)
+
+    def _waits_for_wrench(self, cycle: int) -> bool:
+        """Whether the state of ``cycle`` waits for that cycle's contact wrench (a contact
+        goal, ``wrench_wait`` > 0, the wrench behind, but not late: see ``wrench_late``)."""
+        goal = self.controller.goal
+        if self.wrench_wait <= 0.0 or goal is None or goal.contacts is None or self.wrench_late:
+            return False
+        return self.wrench_cycle is None or self.wrench_cycle < cycle
+
+    def check_wrench_wait(self) -> None:
+        """Timer: a state that waited ``wrench_wait`` s is answered with the newest wrench
+        (the goal's wrench checks then judge its age), and later states stop waiting until a
+        wrench arrives."""
+        state = self.waiting
+        if state is None or time.monotonic() - state.since < self.wrench_wait:
+            return
+        self.status["wrench_wait_timeouts"] += 1
+        self.wrench_late = True
+        self.get_logger().warning(
+            f"no contact wrench of cycle {state.cycle} within {self.wrench_wait} s "
+            f"(newest: cycle {self.wrench_cycle}); answering with the newest"
+        )
+        self._answer(state)
+
+    def _answer(self, state: StateSample) -> None:
+        """Compute, publish and report the command of ``state``."""
+        self.waiting = None
+        cycle, stamp = state.cycle, state.stamp
         tau, outcome = self.controller.step(
-            q, v, t, cycle, self.wrench, self.wrench_cycle, self.period
+            state.q, state.v, state.t, cycle, self.wrench, self.wrench_cycle, self.period
         )
         command = self.command
-        command.header.stamp = msg.header.stamp
+        command.header.stamp = stamp
         command.cycle = cycle
         command.effort = tau.tolist()
         self.pub.publish(command)
-        self.publish_reference(msg.header.stamp, cycle)
+        self.publish_reference(stamp, cycle)
         self.status["commands"] += 1
         if self.active is not None:
             self._report(outcome)

@@ -397,9 +397,9 @@ class HybridController:
         if wrench is None or wrench_cycle is None or cycle - wrench_cycle > s.stale_cycles:
             age = "never received" if wrench_cycle is None else f"{cycle - wrench_cycle} cycles old"
             return f"stale contact wrench ({age}; stale_cycles {s.stale_cycles})"
-        force = float(np.linalg.norm(wrench[:3]))
-        if force > s.max_force:
-            return f"contact force {force:.3g} N beyond max_force {s.max_force} N"
+        over = self.over_force(wrench)
+        if over:
+            return over
         normals = self.goal.contacts.normals  # per contact: normal components of the forces
         desired, measured = normals @ ref.wrench[:3], normals @ wrench[:3]
         lost = (desired > s.contact_loss_force) & (measured < s.contact_loss_force)
@@ -414,6 +414,15 @@ class HybridController:
         else:
             self._low_force_cycles = 0
         return ""
+
+    def over_force(self, wrench: np.ndarray) -> str:
+        """Why a measured ``wrench`` aborts the contact goal (its force beyond ``max_force``),
+        or "" (also with no contact goal). Every wrench that arrives is judged, not only
+        those a step uses."""
+        if self.goal is None or self.goal.contacts is None:
+            return ""
+        force, limit = float(np.linalg.norm(wrench[:3])), self.settings.max_force
+        return f"contact force {force:.3g} N beyond max_force {limit} N" if force > limit else ""
 
     def _abort(self, q, v, dt, reason: str, elapsed: float) -> tuple[np.ndarray, Outcome]:
         self.stop(q)
