@@ -13,6 +13,8 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -144,3 +146,51 @@ def test_sigint_stops_cleanly(
     assert status == 0, output
     assert "Traceback" not in output and "FATAL" not in output, output
     assert not left_running(children), f"processes it started outlived it:\n{output}"
+
+
+OVERDUE_NODE = """
+import time
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from wam_description.node_support import run_node
+
+class Overdue(Node):
+    def __init__(self):
+        super().__init__("overdue_node")
+        self.create_timer(1e-3, self.work)
+        self.get_logger().info("publishes: nothing (up)")
+
+    def work(self):
+        end = time.perf_counter() + 3e-3  # every callback makes the next one overdue
+        while time.perf_counter() < end:
+            pass
+
+run_node(Overdue, executor_factory=EventsExecutor)
+"""
+
+
+def test_sigint_stops_a_node_whose_timer_is_always_overdue(tmp_path: Path):
+    """An EventsExecutor kept busy by an overdue timer (a real-time loop on a loaded machine)
+    does not return at its spin timeout: run_node's signal handler completes the future it
+    spins on instead."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    log = tmp_path / "overdue.log"
+    with log.open("wb") as out:
+        process = subprocess.Popen(
+            [sys.executable, "-c", OVERDUE_NODE], stdout=out, stderr=subprocess.STDOUT, env=env
+        )
+    try:
+        deadline = time.monotonic() + READY_TIMEOUT
+        while "(up)" not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        time.sleep(0.5)
+        start = time.monotonic()
+        os.kill(process.pid, signal.SIGINT)
+        status = process.wait(STOP_TIMEOUT)
+        stopped_in = time.monotonic() - start
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+    assert status == 0, log.read_text()
+    assert stopped_in < 3.0, f"SIGINT took {stopped_in:.1f} s"

@@ -33,7 +33,7 @@ from rclpy.utilities import remove_ros_args
 from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
-SPIN_TIMEOUT = 0.1  # s: how soon a stop request is noticed
+SPIN_TIMEOUT = 0.1  # s: how soon a shutdown from outside (rclpy.ok) is noticed
 
 # QoS of the 1 kHz loop's topics, the same for every node. Published: RELIABLE, KEEP_LAST 100,
 # so a RELIABLE reader that falls behind by up to 100 ms loses nothing (ros2 bag record adapts
@@ -74,15 +74,19 @@ _PARAMETER_SERVICES = (
 _STOP = threading.Event()  # set by SIGINT/SIGTERM in a run_node process
 
 
-def _stop_on_signals() -> threading.Event:
-    """The event SIGINT and SIGTERM set (Python handlers: no exception inside callbacks)."""
+def _stop_on_signals(stopped: Future) -> None:
+    """SIGINT and SIGTERM set the stop event and complete ``stopped``, the future the
+    executor spins on (Python handlers: no exception inside callbacks). The future matters:
+    an EventsExecutor kept busy by an overdue timer (a real-time loop on a loaded machine)
+    does not return at its timeout, only when the future completes."""
 
     def handler(signum: int, frame: Any) -> None:
         _STOP.set()
+        if not stopped.done():
+            stopped.set_result(signum)
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
-    return _STOP
 
 
 def stop_requested() -> bool:
@@ -101,7 +105,8 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
     and exit status 2; a signal ends it with status 0.
     """
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    stop = _stop_on_signals()
+    stopped = Future()
+    _stop_on_signals(stopped)
     nodes: list[Node] = []
     executor = None
     try:
@@ -114,9 +119,8 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
-        never = Future()  # spin in the executor's own loop, back every SPIN_TIMEOUT
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_until_future_complete(never, timeout_sec=SPIN_TIMEOUT)
+        while not stopped.done() and rclpy.ok():  # in the executor's loop, back now and then
+            executor.spin_until_future_complete(stopped, timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
         pass
     finally:
