@@ -4,7 +4,7 @@ with pose_sequence closing the loop (lockstep).
 * velocity: the estimates against the simulator's ground truth, and against finite
   differences of the driver's joint states, while the PD moves the arm;
 * JR3: ``wam/ft/calibrate`` while pose_sequence drives the arm through poses (the
-  simulator's JR3 bias and noise on), then the compensated wrench at rest at other poses.
+  simulator's JR3 bias and noise on), then the compensated wrench at rest at another pose.
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ def poses_argument(indices) -> str:
 
 class Recorder:
     def __init__(self, node) -> None:
-        self.truth: dict[int, np.ndarray] = {}
+        self.truth: dict[int, np.ndarray] = {}  # velocities
+        self.truth_q: dict[int, np.ndarray] = {}
         self.measured: dict[int, np.ndarray] = {}
         self.estimated: dict[int, np.ndarray] = {}
         self.compensated: dict[int, np.ndarray] = {}
@@ -60,6 +61,7 @@ class Recorder:
 
     def on_truth(self, msg) -> None:
         self.truth[self.cycle(msg)] = np.array(msg.velocity)
+        self.truth_q[self.cycle(msg)] = np.array(msg.position)
 
     def on_measured(self, msg) -> None:
         self.measured[self.cycle(msg)] = np.array(msg.position)
@@ -120,10 +122,16 @@ def test_chain_estimates_velocity_and_calibrates_the_jr3(start_node, ros_node, t
         if k - 1 in rec.truth and np.abs(rec.truth[k] - rec.truth[k - 1]).max() > 0.05
     ]
     near_jump = {k + j for k in jumps for j in range(-50, 51)}
+    # the estimator is outside this loop's handshake (pose_sequence answers the driver's
+    # states): on a loaded machine it may lag and skip samples, and after a gap beyond max_gap
+    # it restarts. Judged where it had every sample of the last 50 cycles.
     moving = [
         k
         for k in cycles
-        if k - 1 in rec.measured and k not in near_jump and np.abs(rec.truth[k]).max() > 0.05
+        if k - 1 in rec.measured
+        and k not in near_jump
+        and np.abs(rec.truth[k]).max() > 0.05
+        and all(k - j in rec.estimated for j in range(1, 51))
     ]
     assert len(moving) > 1000
     truth = np.array([rec.truth[k] for k in moving])
@@ -136,17 +144,21 @@ def test_chain_estimates_velocity_and_calibrates_the_jr3(start_node, ros_node, t
     print(f"velocity RMS error: estimator {rms_estimate:.4f}, finite differences {rms_fd:.4f}")
     assert rms_estimate < rms_fd, (rms_estimate, rms_fd)
 
-    # compensated wrench at rest at another pose, with the new calibration: noise only
-    first = max(rec.compensated) + 1
-    run_poses(start_node, ros_node, (1,), move=0.8, dwell=0.8)
+    # compensated wrench at rest at another pose (+z in the sensor frame), with the new
+    # calibration: noise only. At rest *at that pose*, in its dwell (the PD settles to
+    # < 0.02 rad/s, whose inertial wrench is far below the noise): between two runs the arm,
+    # no longer commanded, comes to rest elsewhere (on the joint stops), where the
+    # calibration's small mass and centre errors give another mean
+    pose = np.array(CALIBRATION_POSES[4])
+    run_poses(start_node, ros_node, (4,), move=0.8, dwell=0.8)
     still = [
         k
         for k in sorted(rec.compensated)
-        if k > first
-        and all(k - j in rec.truth for j in range(0, 101, 10))
-        and max(np.abs(rec.truth[k - j]).max() for j in range(0, 101, 10)) < 0.002
+        if all(k - j in rec.truth for j in range(0, 101, 10))
+        and max(np.abs(rec.truth[k - j]).max() for j in range(0, 101, 10)) < 0.02
+        and np.abs(rec.truth_q[k] - pose).max() < 0.01
     ]
     at_rest = np.array([rec.compensated[k] for k in still])
-    assert len(at_rest) > 200
-    np.testing.assert_array_less(np.abs(at_rest.mean(axis=0)), NOISE)
+    assert 250 < len(at_rest) <= 800, len(at_rest)  # within the 0.8 s dwell
+    np.testing.assert_array_less(np.abs(at_rest.mean(axis=0)), 0.5 * NOISE)
     np.testing.assert_allclose(at_rest.std(axis=0), NOISE, rtol=0.3)

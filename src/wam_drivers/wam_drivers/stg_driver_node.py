@@ -34,7 +34,9 @@ Safety: the outputs start disabled unless ``enable_outputs_on_start``; services
 (``std_srvs/Trigger``, latched until re-enabled); the output state is published on
 ``wam/driver/outputs_enabled`` (``std_msgs/Bool``, latched: transient local) at each change
 and with the diagnostics, so a controller can stop driving an unpowered arm. Watchdog:
-``watchdog_cycles`` consecutive missed cycles zero the currents; the fault is logged and
+``watchdog_cycles`` consecutive missed cycles zero the currents. A missed cycle is logged
+(a warning, at most one a second) and counted, with why the last one was missed
+(``last_missed_cycle`` on /diagnostics); the watchdog fault is logged and
 reported on /diagnostics (level ERROR, published at once and then periodically) and the
 outputs stay off until re-enabled.
 Rejected input (counted on /diagnostics, never applied): torque commands of the wrong
@@ -170,6 +172,7 @@ class StgDriverNode(Node):
         self._make_messages()
         self._make_interfaces(float(p["diagnostics_period"]))
         self._sampled_at = time.monotonic()
+        self._reported_misses = 0
         self.publish_output_state()
         log_interfaces(self)
         self.get_logger().info(
@@ -291,6 +294,12 @@ class StgDriverNode(Node):
 
     def _report_state_change(self) -> None:
         safety = self.driver.safety
+        misses = safety.counts["missed_cycles"]
+        if misses != self._reported_misses:
+            self._reported_misses = misses
+            self.get_logger().warning(
+                f"missed cycle ({misses} so far): {safety.last_miss}", throttle_duration_sec=1.0
+            )
         if safety.state is self._reported_state:
             return
         if safety.state is OutputState.WATCHDOG_FAULT:
