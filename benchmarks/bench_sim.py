@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from wam_description.node_process import NodeProcess, installed_executable
+from wam_sim.loop_timing import TIMING_REPORT
 from wam_sim.scenarios import Q_PLANE, Q_WALLS, plane_under_tip, pressing_currents, walls_at_spheres
 from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 
@@ -118,7 +119,7 @@ def real_time_tracking(seconds: float) -> None:
 
     def on_diagnostics(msg) -> None:
         for status in msg.status:
-            if status.name.endswith("sim_node: timing"):
+            if status.name.endswith(f"sim_node: {TIMING_REPORT}"):
                 timing.append({v.key: int(v.value) for v in status.values})
 
     node.create_subscription(

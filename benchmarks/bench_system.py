@@ -36,6 +36,7 @@ from rclpy.experimental import EventsExecutor
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.system import loop_nodes, node_set, processes
 from wam_description import names
+from wam_sim.loop_timing import TIMING_REPORTS
 
 PERIOD = 1e-3
 START_TIMEOUT = 120.0  # s for the loop's first cycle (discovery across the processes)
@@ -45,14 +46,14 @@ class SimReports:
     """The simulator's timing and command-latency reports, by wall-clock receive time."""
 
     def __init__(self, node, sim_name: str) -> None:
-        self.sim_name = sim_name
+        self.titles = {f"{sim_name}: {title}" for title in TIMING_REPORTS}
         self.reports: list[tuple[float, dict[str, float]]] = []
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_report, 50)
 
     def on_report(self, msg: DiagnosticArray) -> None:
         values: dict[str, float] = {}
         for status in msg.status:
-            if status.name in (f"{self.sim_name}: timing", f"{self.sim_name}: command latency"):
+            if status.name in self.titles:
                 values.update({kv.key: float(kv.value) for kv in status.values})
         if values:
             self.reports.append((time.monotonic(), values))

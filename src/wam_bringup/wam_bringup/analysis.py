@@ -30,10 +30,11 @@ from numpy.typing import NDArray
 from wam_bringup.bag import read_bag
 from wam_description import names
 from wam_description.model import shared_model
+from wam_sim.loop_timing import TIMING_REPORTS
 
 PERIOD = 1e-3  # s
 PRESSING = 1.0  # N: desired normal forces from which on the contact must hold
-SIM_TIMING_STATUSES = ("sim_node: timing", "sim_node: command latency")  # sim_node's reports
+SIM_TIMING_STATUSES = tuple(f"sim_node: {title}" for title in TIMING_REPORTS)
 
 
 def recorded_topics(contacts: int) -> list[str]:

@@ -13,6 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 WINDOW = 1000  # answers kept: one second at 1 kHz
+# Titles of sim_node's /diagnostics reports ("<node>: <title>"): its step counters and the
+# answer latency of :class:`CommandLatency`.
+TIMING_REPORT, LATENCY_REPORT = TIMING_REPORTS = ("timing", "command latency")
 
 
 class CommandLatency:

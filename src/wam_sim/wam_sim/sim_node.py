@@ -85,7 +85,7 @@ from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
 from wam_sim.dynamics import Impact
-from wam_sim.loop_timing import CommandLatency
+from wam_sim.loop_timing import LATENCY_REPORT, TIMING_REPORT, CommandLatency
 from wam_sim.plant import ModelMismatch
 from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig
 from wam_sim.transforms import LinkTransform, LinkTransforms
@@ -400,7 +400,7 @@ class SimNode(Node):
             self,
             self.rejections,
             diagnostics_period,
-            {"timing": self.timing, "command latency": self.latency.summary},
+            {TIMING_REPORT: self.timing, LATENCY_REPORT: self.latency.summary},
         )
         if self.lockstep:
             self.watchdog_timer = self.create_timer(self.resend_period, self.on_watchdog)
