@@ -35,11 +35,12 @@ from wam_description.rejections import InputError, RejectionCounter
 
 SPIN_TIMEOUT = 0.1  # s: how soon a shutdown from outside (rclpy.ok) is noticed
 
-# QoS of the 1 kHz loop's topics, the same for every node. Published: RELIABLE, KEEP_LAST 100,
-# so a RELIABLE reader that falls behind by up to 100 ms loses nothing (ros2 bag record adapts
-# to RELIABLE and records every message; best-effort depth-1 readers always get the newest).
+# QoS of the 1 kHz loop's topics, the same for every node. Published: RELIABLE, KEEP_LAST 1000,
+# so a RELIABLE reader that falls behind by up to a second of the loop loses nothing (ros2 bag
+# record adapts to RELIABLE and records every message; the main job's recorder on a loaded
+# machine was seen to fall 110 messages behind; best-effort depth-1 readers get the newest).
 LOOP_PUBLISHED = QoSProfile(
-    depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
+    depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE
 )
 # QoS of a state that changes rarely and that late subscribers must get (robot_description,
 # /tf_static, the driver's output state): the last value, reliable, kept for late joiners.

@@ -42,8 +42,8 @@ the cycles integrated with a command that does not answer them count as stale-co
 modes /diagnostics reports the latency from sending a cycle's sensors to receiving the
 command that answers it (p50/p99/max over the last 1000 answers, ``loop_timing``).
 
-QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 100 (any
-subscriber kind can match; a recorder lagging up to 100 ms loses nothing), the command
+QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
+subscriber kind can match; a recorder lagging up to a second loses nothing), the command
 subscription BEST_EFFORT, KEEP_LAST 1 (any publisher kind can match); a lost command is
 covered by the resend path. Invalid commands (wrong size, non-finite, beyond
 ``command_limit``) and invalid service requests are answered/logged, counted on /diagnostics
