@@ -431,12 +431,14 @@ def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop
     # from 100 cycles after the enable was seen on
     wait_for(lambda: len([k for k in obs.reference_positions if k > enabled]) > 200, "holding")
     after = sorted(k for k in obs.reference_positions if k > enabled)
-    # the hold target is fixed after the enable, where the arm was then, not where it stopped
+    # the hold target is fixed after the enable, where the arm was then, not where it stopped:
+    # at the first cycle the controller held it (it learns of the enable from the driver's
+    # outputs topic, some cycles after the observer; the arm falls meanwhile)
     target = obs.reference_positions[after[-1]]
     for k in after[100:]:
         np.testing.assert_array_equal(obs.reference_positions[k], target)
-    first = after[0]
-    lying = obs.truth[first][0] if first in obs.truth else obs.q()
+    fixed = next(k for k in after if np.array_equal(obs.reference_positions[k], target))
+    lying = obs.truth[min(obs.truth, key=lambda k: abs(k - fixed))][0]
     print(f"outputs off at {stopped.round(3)} rad; held after the enable at {target.round(3)} "
           f"rad, {np.abs(target - lying).max():.2e} rad from the arm's pose at that moment, "
           f"{np.abs(target - stopped).max():.3f} rad from the stop pose")  # fmt: skip
