@@ -329,16 +329,27 @@ def test_nan_and_spikes_in_the_raw_wrench(loop):
     # the spike is stamped SPIKE_LEAD cycles ahead: jr3_node takes it as that cycle's reading
     # (the simulator's readings in between are out of order, the one of that cycle a
     # duplicate); if it arrived too late (rejected as out of order), try again
+    spikes = []
     for _attempt in range(5):
-        spiked = round(obs.raw_stamp / T) + SPIKE_LEAD
-        obs.raw_pub.publish(_raw(spiked * T, [0.0, 0.0, -200.0, 0.0, 0.0, 0.0]))
-        wait_for(lambda s=spiked: future.done() or obs.cycle > s + 100, "the spike's cycle")
+        spikes.append(round(obs.raw_stamp / T) + SPIKE_LEAD)
+        obs.raw_pub.publish(_raw(spikes[-1] * T, [0.0, 0.0, -200.0, 0.0, 0.0, 0.0]))
+        wait_for(lambda s=spikes[-1]: future.done() or obs.cycle > s + 100, "the spike's cycle")
         if future.done():
             break
     result = obs.result(future)
     assert not result.success
     assert "beyond max_force" in result.message, result.message
-    aborted = min(k for k, active in obs.references.items() if k > spiked - 20 and not active)
+    # the abort: the first hold after the goal's references (the result may reach this
+    # observer after it saw 100 more cycles, so the spike may be an earlier attempt's)
+    pressed = min(k for k, active in obs.references.items() if active)
+
+    def holds() -> list[int]:
+        return [k for k, active in obs.references.items() if k > pressed and not active]
+
+    wait_for(lambda: holds(), "the hold's references after the abort")
+    aborted = min(holds())
+    spiked = max((s for s in spikes if s <= aborted), default=None)
+    assert spiked is not None, (spikes, aborted)
     print(f"spike at cycle {spiked}, goal aborted at cycle {aborted}: {result.message}")
     assert spiked <= aborted <= spiked + 2
 
