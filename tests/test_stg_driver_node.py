@@ -252,8 +252,14 @@ def test_watchdog_zeroes_currents_when_the_commanding_process_dies(
         *("--ros-args", "-p", "watchdog_cycles:=10", "-p", "diagnostics_period:=0.2"),
     )
     watch = Observer(ros_node)
-    commander = start_node("wam_drivers", "pose_sequence", "--keep-enabled", "--move-time", "1.0")
+    # a long dwell: the sequence may not end by itself before this (lagging) reader saw 300
+    # of its commands (it exits 1 when a pose is missed, and the test means to stop it)
+    commander = start_node(
+        "wam_drivers", "pose_sequence", "--keep-enabled", "--move-time", "1.0",
+        "--dwell-time", "60.0",
+    )  # fmt: skip
     spin_until(ros_node, lambda: len(watch.commands_seen) >= 300, 60.0, "pose_sequence")
+    assert commander.alive(), commander.output()
     assert commander.stop() == 0, commander.output()  # the commanding process is gone
     spin_until(ros_node, lambda: watch.driver.get("state") == "watchdog fault", 20.0, "the trip")
     # The free-running arm's messages outpace this reader, which may miss the last commands:
