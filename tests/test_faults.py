@@ -389,6 +389,8 @@ def test_restarted_controller_needs_an_explicit_enable(loop, start_node):
     wait_for(lambda: len([k for k in obs.torques if k > last_old]) > 200, "commands again")
     # commands flow again, yet the outputs stay off: zero currents, a disabled driver
     first = min(k for k in obs.torques if k > last_old)
+    # the currents reach this observer on their own topic, maybe behind the commands
+    wait_for(lambda: len([k for k in obs.currents if k >= first]) > 150, "the answers")
     answered = [k for k in obs.currents if k >= first]
     print(f"old controller's last command: cycle {last_old}; the restarted one's first: "
           f"cycle {first}; {len(answered)} cycles answered with zero currents")  # fmt: skip
