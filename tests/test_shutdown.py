@@ -194,3 +194,52 @@ def test_sigint_stops_a_node_whose_timer_is_always_overdue(tmp_path: Path):
             process.wait()
     assert status == 0, log.read_text()
     assert stopped_in < 3.0, f"SIGINT took {stopped_in:.1f} s"
+
+
+BUSY_SCRIPT = """
+import time
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from wam_description.node_support import run_script
+
+def main(argv):
+    node = Node("busy_script")
+    pub = node.create_publisher(JointState, "busy", 100)
+    node.create_subscription(JointState, "busy", lambda m: None, 100)
+    msg = JointState(name=["a", "b", "c", "d"], position=[1.0] * 4)
+    node.create_timer(1e-4, lambda: pub.publish(msg))  # the spin converts messages non-stop
+    executor = EventsExecutor()
+    executor.add_node(node)
+    print("(up)", flush=True)
+    while True:
+        executor.spin_once(timeout_sec=0.1)
+
+run_script(main)
+"""
+
+
+def test_sigint_stops_a_script_while_its_executor_converts_a_message(tmp_path: Path):
+    """A KeyboardInterrupt raised while an EventsExecutor converts a message for a callback
+    comes out of the spin as a RuntimeError: run_script takes it as the interrupt (status 0).
+    Several tries, as the signal lands there in about a third of them."""
+    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    for attempt in range(6):
+        log = tmp_path / f"busy{attempt}.log"
+        with log.open("wb") as out:
+            process = subprocess.Popen(
+                [sys.executable, "-c", BUSY_SCRIPT], stdout=out, stderr=subprocess.STDOUT, env=env
+            )
+        try:
+            deadline = time.monotonic() + READY_TIMEOUT
+            while "(up)" not in log.read_text() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            time.sleep(0.3)
+            os.kill(process.pid, signal.SIGINT)
+            status = process.wait(STOP_TIMEOUT)
+        finally:
+            if process.poll() is None:
+                process.kill()
+                process.wait()
+        assert status == 0, log.read_text()
+        assert "Traceback" not in log.read_text()

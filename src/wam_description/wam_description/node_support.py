@@ -132,6 +132,15 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         rclpy.try_shutdown()
 
 
+def _interrupt(signum: int, frame: Any) -> None:
+    """A script's SIGINT/SIGTERM: the stop request (:func:`stop_requested`), then
+    KeyboardInterrupt. Raised while an EventsExecutor converts a message for a callback, it
+    comes out of the spin as a RuntimeError ("Unable to convert call argument"), which
+    :func:`run_script` then also takes as the interrupt."""
+    _STOP.set()
+    raise KeyboardInterrupt
+
+
 def run_script(main: Callable[[list[str]], None]) -> None:
     """``main()`` body of an example or tool: ``main(argv)`` with the ROS arguments removed.
 
@@ -142,12 +151,16 @@ def run_script(main: Callable[[list[str]], None]) -> None:
     has returned, further signals are ignored while rclpy shuts down.
     """
     rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    signal.signal(signal.SIGINT, _interrupt)
+    signal.signal(signal.SIGTERM, _interrupt)
     try:
         main(remove_ros_args(sys.argv)[1:])
     except (KeyboardInterrupt, ExternalShutdownException):
         print("interrupted", file=sys.stderr)
+    except Exception:
+        if not stop_requested():
+            raise
+        print("interrupted", file=sys.stderr)  # the interrupt, as an executor's error
     finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
