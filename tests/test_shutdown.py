@@ -169,15 +169,12 @@ run_node(Overdue, executor_factory=EventsExecutor)
 """
 
 
-def test_sigint_stops_a_node_whose_timer_is_always_overdue(tmp_path: Path):
-    """An EventsExecutor kept busy by an overdue timer (a real-time loop on a loaded machine)
-    does not return at its spin timeout: run_node's signal handler completes the future it
-    spins on instead."""
+def sigint_python(code: str, log: Path) -> tuple[int, float]:
+    """Run ``python -c code`` until it prints "(up)", SIGINT it: (exit status, seconds)."""
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    log = tmp_path / "overdue.log"
     with log.open("wb") as out:
         process = subprocess.Popen(
-            [sys.executable, "-c", OVERDUE_NODE], stdout=out, stderr=subprocess.STDOUT, env=env
+            [sys.executable, "-c", code], stdout=out, stderr=subprocess.STDOUT, env=env
         )
     try:
         deadline = time.monotonic() + READY_TIMEOUT
@@ -187,11 +184,19 @@ def test_sigint_stops_a_node_whose_timer_is_always_overdue(tmp_path: Path):
         start = time.monotonic()
         os.kill(process.pid, signal.SIGINT)
         status = process.wait(STOP_TIMEOUT)
-        stopped_in = time.monotonic() - start
+        return status, time.monotonic() - start
     finally:
         if process.poll() is None:
             process.kill()
             process.wait()
+
+
+def test_sigint_stops_a_node_whose_timer_is_always_overdue(tmp_path: Path):
+    """An EventsExecutor kept busy by an overdue timer (a real-time loop on a loaded machine)
+    does not return at its spin timeout: run_node's signal handler completes the future it
+    spins on instead."""
+    log = tmp_path / "overdue.log"
+    status, stopped_in = sigint_python(OVERDUE_NODE, log)
     assert status == 0, log.read_text()
     assert stopped_in < 3.0, f"SIGINT took {stopped_in:.1f} s"
 
@@ -223,23 +228,8 @@ def test_sigint_stops_a_script_while_its_executor_converts_a_message(tmp_path: P
     """A KeyboardInterrupt raised while an EventsExecutor converts a message for a callback
     comes out of the spin as a RuntimeError: run_script takes it as the interrupt (status 0).
     Several tries, as the signal lands there in about a third of them."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     for attempt in range(6):
         log = tmp_path / f"busy{attempt}.log"
-        with log.open("wb") as out:
-            process = subprocess.Popen(
-                [sys.executable, "-c", BUSY_SCRIPT], stdout=out, stderr=subprocess.STDOUT, env=env
-            )
-        try:
-            deadline = time.monotonic() + READY_TIMEOUT
-            while "(up)" not in log.read_text() and time.monotonic() < deadline:
-                time.sleep(0.05)
-            time.sleep(0.3)
-            os.kill(process.pid, signal.SIGINT)
-            status = process.wait(STOP_TIMEOUT)
-        finally:
-            if process.poll() is None:
-                process.kill()
-                process.wait()
+        status, _ = sigint_python(BUSY_SCRIPT, log)
         assert status == 0, log.read_text()
         assert "Traceback" not in log.read_text()
