@@ -74,10 +74,11 @@ class Transmission:
     def radians_per_count(self) -> float:
         return 2.0 * np.pi / self.counts_per_revolution
 
-    def encoder_counts(self, motor_angles: np.ndarray) -> np.ndarray:
-        """Raw counter values of motor angles: quantized (floor), wrapped to the counter width."""
+    def encoder_counts(self, motor_angles: np.ndarray, offsets: np.ndarray | int = 0) -> np.ndarray:
+        """Raw counter values of motor angles: quantized (floor), plus the counters' power-up
+        ``offsets`` (counts at zero angle), wrapped to the counter width."""
         counts = np.floor(np.asarray(motor_angles) / self.radians_per_count).astype(np.int64)
-        return np.mod(counts, 1 << self.counter_bits)
+        return np.mod(counts + offsets, 1 << self.counter_bits)
 
     def unwrap_counts(self, raw: np.ndarray, previous: np.ndarray) -> np.ndarray:
         """Continuous counts from raw wrapped counts, given the previous continuous counts.

@@ -91,6 +91,8 @@ class Actuators:
         self.rng = rng
         self.ripple_on = False
         self.noise_on = False
+        # τ = mt2jt · (K_t i): joint torques of the amplifier currents, ideal motors
+        self._current_to_torque = transmission.mt2jt * transmission.torque_constant
 
     def validate(self, currents) -> np.ndarray:
         """The command as an array, or :class:`InputError` (wrong size, non-finite, too large)."""
@@ -98,12 +100,12 @@ class Actuators:
         n = len(self.saturation_current)
         if currents.shape != (n,):
             raise InputError(f"current command needs {n} currents, got {currents.size}")
-        peak = float(np.abs(currents).max())
-        if not math.isfinite(peak):
-            raise InputError(f"current command has non-finite values: {currents.tolist()}")
-        if peak > self.command_limit:
+        values = currents.tolist()
+        if not all(map(math.isfinite, values)):
+            raise InputError(f"current command has non-finite values: {values}")
+        if max(map(abs, values)) > self.command_limit:
             raise InputError(
-                f"current command {currents.tolist()} A exceeds the ±{self.command_limit} A "
+                f"current command {values} A exceeds the ±{self.command_limit} A "
                 "command range"
             )
         return currents
@@ -116,12 +118,13 @@ class Actuators:
         """Joint torques (N·m) for a validated command at joint angles ``q``."""
         t = self.transmission
         current = self.applied_currents(currents)
-        motor_torque = t.torque_constant * current
         if self.ripple_on:
-            motor_torque = motor_torque + self.ripple.motor_torque(
+            motor_torque = t.torque_constant * current + self.ripple.motor_torque(
                 t.motor_positions(q), current, t.torque_constant
             )
-        tau = t.joint_torques(motor_torque)
+            tau = t.joint_torques(motor_torque)
+        else:
+            tau = self._current_to_torque.dot(current)
         if self.noise_on:
             tau = tau + self.torque_noise_std * self.rng.standard_normal(len(tau))
         return tau

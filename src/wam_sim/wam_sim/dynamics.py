@@ -38,6 +38,7 @@ the period (zero-order hold, like the card's DAC), joint friction and the joint 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -135,14 +136,14 @@ class ContactDynamics:
         self._in_contact: list[bool] = [False] * environment.count
         self._active: list[int] = []
         self._rows_independent: bool | None = None
+        self._free = environment.count == 0
+        self._compliant = not self._free and environment.kind is ContactKind.COMPLIANT
+        #: whether the environment's contacts are rigid (complementarity, impacts)
+        self.rigid = not (self._free or self._compliant)
         w, identity = self.omega, np.eye(environment.count)
         self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
         if in_contact is not None:
             self.set_active(in_contact)
-
-    @property
-    def rigid(self) -> bool:
-        return self.environment.count > 0 and self.environment.kind is ContactKind.RIGID
 
     def set_active(self, in_contact) -> None:
         """Fix the rigid active set (for the stages of a sub-step)."""
@@ -151,14 +152,25 @@ class ContactDynamics:
         self._rows_independent = None
         self._active = np.flatnonzero(self.in_contact).tolist()
 
-    def update_active_set(self, q: np.ndarray) -> None:
-        """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``."""
+    def update_active_set(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``.
+
+        With a contact in contact, the gaps come from :meth:`ContactKinematics.evaluate` at
+        ``(q, q̇)``, whose terms the next :meth:`acceleration` at that state reuses (returns
+        ``True``); otherwise from forward kinematics only (returns ``False``).
+        """
         self._rows_independent = None
-        gap = self.contacts.gaps_at(self.data, q)
+        evaluated = bool(self._active)
+        if evaluated:
+            self.contacts.evaluate(self.data, q, v)
+            gap = self.contacts.gap.tolist()
+        else:
+            gap = self.contacts.gaps_at(self.data, q)
         was = self._in_contact
         now = [g <= 0.0 or (w and g <= HOLD_TOLERANCE) for g, w in zip(gap, was, strict=True)]
         if now != was:
             self.set_active(now)
+        return evaluated
 
     def free_gap(self, q: np.ndarray) -> float:
         """Smallest gap at ``q`` of the contacts not in contact (``inf`` if none)."""
@@ -187,12 +199,15 @@ class ContactDynamics:
         lam = -np.linalg.solve(G @ HinvG, G @ a_free + self.stabilised_drift()[active])
         return a_free + HinvG @ lam, lam
 
-    def acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, evaluated: bool = False
+    ) -> np.ndarray:
         """q̈ with unilateral contacts (rigid: complementarity on the active set; compliant:
-        spring–damper)."""
-        if self.environment.count == 0:
+        spring–damper). ``evaluated``: the contact terms at ``(q, q̇)`` are already in
+        :attr:`data` (see :meth:`update_active_set`)."""
+        if self._free:
             return pin.aba(self.model, self.data, q, v, tau).copy()
-        if self.environment.kind is ContactKind.COMPLIANT:
+        if self._compliant:
             self.contacts.evaluate(self.data, q, v)
             return self._compliant_acceleration(q, v, tau)
         active = self._active
@@ -200,7 +215,8 @@ class ContactDynamics:
             self.forces[:] = 0.0
             return pin.aba(self.model, self.data, q, v, tau).copy()
         contacts = self.contacts
-        contacts.evaluate(self.data, q, v)
+        if not evaluated:
+            contacts.evaluate(self.data, q, v)
         rows, drift = contacts.rows, self.stabilised_drift()
         if len(active) < len(self.forces):
             rows, drift = rows[active], drift[active]
@@ -259,8 +275,7 @@ class ContactDynamics:
         return 1.0 / np.einsum("ij,jk,ik->i", rows, Hinv, rows)
 
 
-@dataclass(frozen=True)
-class Sample:
+class Sample(NamedTuple):
     """Joint accelerations, contact forces ``λ`` and contact centres at one instant."""
 
     accelerations: np.ndarray
@@ -268,8 +283,7 @@ class Sample:
     centres: np.ndarray
 
 
-@dataclass(frozen=True)
-class Step:
+class Step(NamedTuple):
     """One control period integrated: end state, samples at both ends, the impacts within."""
 
     positions: np.ndarray
@@ -302,12 +316,14 @@ class Integrator:
         self.friction = friction
         self.stops = stops
 
-    def derivative(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    def derivative(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, evaluated: bool = False
+    ) -> np.ndarray:
         if self.friction.enabled:
             tau = tau + self.friction(v)
         if self.stops.engaged(q):
             tau = tau + self.stops.torque(q, v)
-        return self.dynamics.acceleration(q, v, tau)
+        return self.dynamics.acceleration(q, v, tau, evaluated)
 
     def sample(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> Sample:
         """Accelerations and contact forces at ``(q, q̇)`` under joint torque ``tau``."""
@@ -366,9 +382,8 @@ class Integrator:
         """``(q̇, q̈)`` at the start of a sub-step: the active set updated at ``q`` and, if a
         contact in contact closes, the impact applied (and recorded) first."""
         dyn = self.dynamics
-        if dyn.rigid:
-            dyn.update_active_set(q)
-        a = self.derivative(q, v, tau)
+        evaluated = dyn.rigid and dyn.update_active_set(q, v)
+        a = self.derivative(q, v, tau, evaluated)
         if dyn.rigid and dyn.approaching():
             v_after, impulses = dyn.impact(q, v)
             impacts.append(Impact(time, q, v, v_after, impulses))

@@ -33,8 +33,7 @@ LOCAL = pin.ReferenceFrame.LOCAL
 def encoder_counts(transmission: Transmission, q: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     """Raw wrapped counter values of the four motors at joint angles ``q``: the quantized
     motor angle plus the power-up ``offsets`` (counts), modulo the counter width."""
-    absolute = transmission.encoder_counts(transmission.motor_positions(q))
-    return np.mod(absolute + offsets, 1 << transmission.counter_bits)
+    return transmission.encoder_counts(transmission.motor_positions(q), offsets)
 
 
 def probe_inertia(payload: str) -> pin.Inertia:

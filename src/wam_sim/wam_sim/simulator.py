@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -103,8 +104,7 @@ class Disturbances:
     sensor_noise: bool = False
 
 
-@dataclass(frozen=True)
-class CycleTruth:
+class CycleTruth(NamedTuple):
     """Ground truth of cycle ``k`` at ``t_k``."""
 
     cycle: int
@@ -170,7 +170,7 @@ class Simulator:
         self.q = np.zeros(nq)
         self.v = np.zeros(nq)
         self._held_torque = np.zeros(nq)
-        self._impulse_wrench = np.zeros(6)
+        self._impulse_wrench: np.ndarray | None = None
         self._compliant_substeps = 1
         self.reset(np.zeros(nq))
 
@@ -342,7 +342,7 @@ class Simulator:
             self.cycle = 0
             self._seed_streams(seed)
         self._held_torque = self.actuators.joint_torque(np.zeros(nq), q)
-        self._impulse_wrench = np.zeros(6)
+        self._impulse_wrench = None
         self._mark_contacts()
         self._update_sensors()
         return q.copy()
@@ -387,7 +387,7 @@ class Simulator:
             impulses,
             step.impacts,
         )
-        self._impulse_wrench = self._sensor_impulse(step.impacts)
+        self._impulse_wrench = self._sensor_impulse(step.impacts) if step.impacts else None
         self.q, self.v, self._held_torque = q1, v1, tau
         self.cycle += 1
         self._update_sensors(step.end)
@@ -419,7 +419,8 @@ class Simulator:
             self.q, self.v, sample.accelerations, contact
         )
         # the JR3's filter spreads an impact over the sample it falls in: mean over the period
-        self.wrench = self.force_sensor.reading(
-            self.true_wrench + self._impulse_wrench / self.config.period
-        )
+        felt = self.true_wrench
+        if self._impulse_wrench is not None:
+            felt = felt + self._impulse_wrench / self.config.period
+        self.wrench = self.force_sensor.reading(felt)
         self.counts = encoder_counts(self.transmission, self.q, self.encoder_offsets)
