@@ -105,8 +105,7 @@ class Actuators:
             raise InputError(f"current command has non-finite values: {values}")
         if max(map(abs, values)) > self.command_limit:
             raise InputError(
-                f"current command {values} A exceeds the ±{self.command_limit} A "
-                "command range"
+                f"current command {values} A exceeds the ±{self.command_limit} A command range"
             )
         return currents
 
