@@ -97,6 +97,33 @@ def test_constrained_dynamics_match_pinocchio_kkt(make):
         np.testing.assert_allclose(lam, data.lambda_c, atol=1e-8, rtol=1e-8)
 
 
+@pytest.mark.parametrize("make", [plane_sim, walls_sim])
+def test_contact_kinematics_match_pinocchio_frame_quantities(make):
+    """Gaps, rows N_jᵀ, gap rates and drifts Ṅ_jᵀ q̇ (Eqs. 4.2.7, 4.2.18) at seeded random
+    states, against each frame's own Pinocchio placement, Jacobian and classical acceleration."""
+    sim = make()
+    contacts, rng = sim.dynamics.contacts, np.random.default_rng(11)
+    data, ref = sim.model.createData(), sim.model.createData()
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for _ in range(50):
+        q, v = (
+            rng.uniform(sim.model.lowerPositionLimit, sim.model.upperPositionLimit),
+            rng.uniform(-2.0, 2.0, 4),
+        )
+        contacts.evaluate(data, q, v)
+        pin.forwardKinematics(sim.model, ref, q, v, np.zeros(4))
+        pin.computeJointJacobians(sim.model, ref, q)
+        for i, (fid, n) in enumerate(zip(contacts.frame_ids, contacts.normals, strict=True)):
+            centre = pin.updateFramePlacement(sim.model, ref, fid).translation
+            row = n @ pin.getFrameJacobian(sim.model, ref, fid, lwa)[:3]
+            drift = n @ pin.getFrameClassicalAcceleration(sim.model, ref, fid, lwa).linear
+            np.testing.assert_allclose(contacts.centres[i], centre, atol=1e-14)
+            assert contacts.gap[i] == pytest.approx(n @ centre - contacts.offsets[i], abs=1e-14)
+            np.testing.assert_allclose(contacts.rows[i], row, atol=1e-13)
+            assert contacts.gap_rate[i] == pytest.approx(row @ v, abs=1e-13)
+            assert contacts.drift[i] == pytest.approx(drift, abs=1e-12)
+
+
 def test_rigid_plane_contact_holds_the_tip_on_the_surface_for_10_s():
     sim = plane_sim()
     gaps, forces = [], []

@@ -169,7 +169,9 @@ class ContactKinematics:
 
     Preallocated for the environment; :meth:`evaluate` fills :attr:`gap` (m), :attr:`gap_rate`
     (m/s), :attr:`rows` (m×4, Eq. 4.2.7), :attr:`drift` (m/s², Eq. 4.2.18) and
-    :attr:`centres` (m×3) at ``(q, q̇)`` using the Pinocchio ``data`` given.
+    :attr:`centres` (m×3) at ``(q, q̇)`` using the Pinocchio ``data`` given. The rows are the
+    contact wrenches ``Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ`` (Eq. 4.2.6) times the probe's Jacobian in the
+    WORLD convention: a few small products per call, which is what a 1 kHz step can afford.
     """
 
     def __init__(self, model: pin.Model, environment: Environment) -> None:
@@ -192,12 +194,20 @@ class ContactKinematics:
         self._accelerations = self._points[3 * m : -1].reshape(m, 3)
         offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
         self._point_map = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
-        self._jacobians = np.zeros((6 * m, model.nv))  # stacked 6×4 of the centres, base axes
-        self._normal_rows = _normal_blocks(self.normals, m, 6)  # nᵢᵀ of their linear rows
         # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
         self._moments = np.zeros((3, 3 * m))
         for i, n in enumerate(self.normals):
             self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
+        # Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ (Eq. 4.2.6), whose products with the frames' Jacobian J in the
+        # WORLD convention are the rows N_jᵀ; one product of the point vector gives them all
+        self._wrench_rows = np.zeros((m, 6))
+        self._wrench_map = np.zeros((6 * m, 6 * m + 1))
+        for i, n in enumerate(self.normals):
+            self._wrench_map[6 * i : 6 * i + 3, -1] = n
+            self._wrench_map[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = pin.skew(n).T
+        self._check_common_parent(model)
+        self._data: pin.Data | None = None  # the data whose ``J`` :attr:`_jacobian` views
+        self._jacobian = np.zeros((6, model.nv))
         self.rows = np.zeros((m, model.nv))
         #: [φ̇; φ; Ṅ_jᵀ q̇] in one vector (for linear combinations of all three)
         self.state = np.zeros(3 * m)
@@ -207,6 +217,17 @@ class ContactKinematics:
     def count(self) -> int:
         return len(self.frame_ids)
 
+    def _check_common_parent(self, model: pin.Model) -> None:
+        """The frames' Jacobian in the WORLD convention is ``data.J`` (filled by
+        ``computeAllTerms``) when they share a parent joint that every joint supports: the
+        WAM's serial chain with the contact spheres on the probe, beyond link 4."""
+        parents = {model.frames[f].parentJoint for f in self.frame_ids}
+        if len(parents) > 1 or any(len(model.supports[j]) != model.njoints for j in parents):
+            raise ValueError(
+                f"contact frames {self.environment.frames} must share a parent joint at the "
+                "end of the chain"
+            )
+
     def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
         """Also leaves ``data`` as :func:`pinocchio.computeAllTerms` at ``(q, q̇)`` does (``H``,
         ``C`` and the kinematics), ready for the KKT solve of ``pinocchio.forwardDynamics``."""
@@ -214,15 +235,15 @@ class ContactKinematics:
         pin.computeAllTerms(model, data, q, v)
         for i, fid in enumerate(self.frame_ids):
             self.centres[i] = pin.updateFramePlacement(model, data, fid).translation
-            self._jacobians[6 * i : 6 * i + 6] = pin.getFrameJacobian(
-                model, data, fid, LOCAL_WORLD_ALIGNED
-            )
             self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
             ).linear
-        np.dot(self._normal_rows, self._jacobians, out=self.rows)
-        np.dot(self.rows, v, out=self.gap_rate)
-        np.dot(self._point_map, self._points, out=self.state[m:])
+        if data is not self._data:  # a view of data.J, which computeAllTerms refills
+            self._data, self._jacobian = data, data.J
+        self._wrench_map.dot(self._points, out=self._wrench_rows.reshape(-1))
+        self._wrench_rows.dot(self._jacobian, out=self.rows)
+        self.rows.dot(v, out=self.gap_rate)
+        self._point_map.dot(self._points, out=self.state[m:])
 
     def gaps_at(self, data: pin.Data, q: np.ndarray) -> list[float]:
         """Gaps ``φ`` (m) at ``q`` by forward kinematics only (cheaper than :meth:`evaluate`;
