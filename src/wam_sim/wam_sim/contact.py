@@ -205,9 +205,13 @@ class ContactKinematics:
         for i, n in enumerate(self.normals):
             self._wrench_map[6 * i : 6 * i + 3, -1] = n
             self._wrench_map[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = pin.skew(n).T
-        self._check_common_parent(model)
-        self._data: pin.Data | None = None  # the data whose ``J`` :attr:`_jacobian` views
-        self._jacobian = np.zeros((6, model.nv))
+        self._parent = self._common_parent(model)
+        # the centres in the parent joint's frame, and views of the data last evaluated
+        self._local_centres = np.array(
+            [model.frames[f].placement.translation for f in self.frame_ids]
+        ).reshape(m, 3)
+        self._data: pin.Data | None = None
+        self._jacobian = self._rotation = self._origin = np.zeros(0)
         self.rows = np.zeros((m, model.nv))
         #: [φ̇; φ; Ṅ_jᵀ q̇] in one vector (for linear combinations of all three)
         self.state = np.zeros(3 * m)
@@ -217,29 +221,38 @@ class ContactKinematics:
     def count(self) -> int:
         return len(self.frame_ids)
 
-    def _check_common_parent(self, model: pin.Model) -> None:
-        """The frames' Jacobian in the WORLD convention is ``data.J`` (filled by
-        ``computeAllTerms``) when they share a parent joint that every joint supports: the
-        WAM's serial chain with the contact spheres on the probe, beyond link 4."""
+    def _common_parent(self, model: pin.Model) -> int:
+        """The frames' parent joint. The frames' Jacobian in the WORLD convention is
+        ``data.J`` (filled by ``computeAllTerms``) as they share a parent joint that every
+        joint supports: the WAM's serial chain with the contact spheres on the probe."""
         parents = {model.frames[f].parentJoint for f in self.frame_ids}
         if len(parents) > 1 or any(len(model.supports[j]) != model.njoints for j in parents):
             raise ValueError(
                 f"contact frames {self.environment.frames} must share a parent joint at the "
                 "end of the chain"
             )
+        return parents.pop() if parents else 0
+
+    def _bind(self, data: pin.Data) -> None:
+        """Views of ``data``'s Jacobian and parent joint placement (``computeAllTerms``
+        refills them in place)."""
+        placement = data.oMi[self._parent]
+        self._data, self._jacobian = data, data.J
+        self._rotation, self._origin = placement.rotation, placement.translation
 
     def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
         """Also leaves ``data`` as :func:`pinocchio.computeAllTerms` at ``(q, q̇)`` does (``H``,
         ``C`` and the kinematics), ready for the KKT solve of ``pinocchio.forwardDynamics``."""
         model, m = self.model, len(self.frame_ids)
         pin.computeAllTerms(model, data, q, v)
+        if data is not self._data:
+            self._bind(data)
+        self._local_centres.dot(self._rotation.T, out=self.centres)
+        self.centres += self._origin
         for i, fid in enumerate(self.frame_ids):
-            self.centres[i] = pin.updateFramePlacement(model, data, fid).translation
             self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
             ).linear
-        if data is not self._data:  # a view of data.J, which computeAllTerms refills
-            self._data, self._jacobian = data, data.J
         self._wrench_map.dot(self._points, out=self._wrench_rows.reshape(-1))
         self._wrench_rows.dot(self._jacobian, out=self.rows)
         self.rows.dot(v, out=self.gap_rate)
