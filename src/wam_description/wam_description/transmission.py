@@ -46,7 +46,7 @@ class Transmission:
     # --- positions -------------------------------------------------------------------
     def motor_positions(self, q: np.ndarray) -> np.ndarray:
         """m = j2mp · q (rad at the motor shafts); ``q`` may be (..., 4)."""
-        return np.asarray(q) @ self.j2mp.T
+        return np.asarray(q).dot(self.j2mp.T)
 
     def joint_positions(self, m: np.ndarray) -> np.ndarray:
         """q = m2jp · m."""

@@ -187,24 +187,27 @@ class ContactKinematics:
             ]
         )
         self._offsets = self.offsets.tolist()
-        # [c₁ … c_m, c̈₁ … c̈_m, 1]: centres, their accelerations at q̈ = 0 and a 1, so that
-        # one product gives [φ; Ṅ_jᵀ q̇] (φᵢ = nᵢᵀ cᵢ − offsetᵢ, Ṅ_jᵀ q̇ = nᵢᵀ c̈ᵢ)
-        self._points = np.ones(6 * m + 1)
-        self.centres = self._points[: 3 * m].reshape(m, 3)
-        self._accelerations = self._points[3 * m : -1].reshape(m, 3)
-        offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
-        self._point_map = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
         # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
         self._moments = np.zeros((3, 3 * m))
         for i, n in enumerate(self.normals):
             self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
-        # Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ (Eq. 4.2.6), whose products with the frames' Jacobian J in the
-        # WORLD convention are the rows N_jᵀ; one product of the point vector gives them all
-        self._wrench_rows = np.zeros((m, 6))
-        self._wrench_map = np.zeros((6 * m, 6 * m + 1))
+        # The points [c₁ … c_m, c̈₁ … c̈_m, 1] (centres, their accelerations at q̈ = 0, a 1)
+        # map in one product to the terms [N₁ᵀ … N_mᵀ, φ, Ṅ_jᵀ q̇]: the contact wrenches
+        # Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ (Eq. 4.2.6), whose products with the frames' Jacobian in the
+        # WORLD convention are the rows N_jᵀ, the gaps φᵢ = nᵢᵀ cᵢ − offsetᵢ and the drifts
+        # nᵢᵀ c̈ᵢ. The terms end with φ̇ = N_jᵀ q̇.
+        self._points = np.ones(6 * m + 1)
+        self.centres = self._points[: 3 * m].reshape(m, 3)
+        self._accelerations = self._points[3 * m : -1].reshape(m, 3)
+        wrenches = np.zeros((6 * m, 6 * m + 1))
         for i, n in enumerate(self.normals):
-            self._wrench_map[6 * i : 6 * i + 3, -1] = n
-            self._wrench_map[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = pin.skew(n).T
+            wrenches[6 * i : 6 * i + 3, -1] = n
+            wrenches[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = pin.skew(n).T
+        offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
+        gaps = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
+        self._point_map = np.vstack([wrenches, gaps])
+        self._terms = np.zeros(9 * m)
+        self._wrench_rows = self._terms[: 6 * m].reshape(m, 6)
         self._parent = self._common_parent(model)
         # the centres in the parent joint's frame, and views of the data last evaluated
         self._local_centres = np.array(
@@ -213,9 +216,9 @@ class ContactKinematics:
         self._data: pin.Data | None = None
         self._jacobian = self._rotation = self._origin = np.zeros(0)
         self.rows = np.zeros((m, model.nv))
-        #: [φ̇; φ; Ṅ_jᵀ q̇] in one vector (for linear combinations of all three)
-        self.state = np.zeros(3 * m)
-        self.gap_rate, self.gap, self.drift = (self.state[k * m : (k + 1) * m] for k in range(3))
+        #: [φ; Ṅ_jᵀ q̇; φ̇] in one vector (for linear combinations of all three)
+        self.state = self._terms[6 * m :]
+        self.gap, self.drift, self.gap_rate = (self.state[k * m : (k + 1) * m] for k in range(3))
 
     @property
     def count(self) -> int:
@@ -253,10 +256,9 @@ class ContactKinematics:
             self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
             ).linear
-        self._wrench_map.dot(self._points, out=self._wrench_rows.reshape(-1))
+        self._point_map.dot(self._points, out=self._terms[: 8 * m])
         self._wrench_rows.dot(self._jacobian, out=self.rows)
         self.rows.dot(v, out=self.gap_rate)
-        self._point_map.dot(self._points, out=self.state[m:])
 
     def gaps_at(self, data: pin.Data, q: np.ndarray) -> list[float]:
         """Gaps ``φ`` (m) at ``q`` by forward kinematics only (cheaper than :meth:`evaluate`;
@@ -267,6 +269,11 @@ class ContactKinematics:
             float(n.dot(pin.updateFramePlacement(model, data, f).translation)) - offset
             for n, f, offset in zip(self.normals, self.frame_ids, self._offsets, strict=True)
         ]
+
+    def wrench_at_centres(self, forces: np.ndarray) -> np.ndarray:
+        """``Σᵢ λᵢ Nᵢ`` (Eq. 4.2.6) through the centres last evaluated, as ``[f; τ]`` at the
+        base origin, base axes (zero without contacts)."""
+        return forces.dot(self._wrench_rows)
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting

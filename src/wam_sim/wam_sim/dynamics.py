@@ -141,7 +141,8 @@ class ContactDynamics:
         #: whether the environment's contacts are rigid (complementarity, impacts)
         self.rigid = not (self._free or self._compliant)
         w, identity = self.omega, np.eye(environment.count)
-        self._stabilisation = np.hstack([2.0 * w * identity, w * w * identity, identity])
+        # [φ; Ṅ_jᵀ q̇; φ̇] ↦ Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ
+        self._stabilisation = np.hstack([w * w * identity, identity, 2.0 * w * identity])
         if in_contact is not None:
             self.set_active(in_contact)
 
@@ -276,11 +277,13 @@ class ContactDynamics:
 
 
 class Sample(NamedTuple):
-    """Joint accelerations, contact forces ``λ`` and contact centres at one instant."""
+    """Joint accelerations, contact forces ``λ`` and contact centres at one instant, and the
+    contact forces as one wrench ``Σᵢ λᵢ Nᵢ`` (Eq. 4.2.6) at the base origin, base axes."""
 
     accelerations: np.ndarray
     forces: np.ndarray
     centres: np.ndarray
+    wrench: np.ndarray
 
 
 class Step(NamedTuple):
@@ -331,21 +334,26 @@ class Integrator:
         return self._last_sample(a)
 
     def _last_sample(self, a: np.ndarray) -> Sample:
-        return Sample(a, self.dynamics.forces.copy(), self.dynamics.contacts.centres.copy())
+        forces, contacts = self.dynamics.forces.copy(), self.dynamics.contacts
+        return Sample(a, forces, contacts.centres.copy(), contacts.wrench_at_centres(forces))
 
     def _rk4(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, a1: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One RK4 step of length ``h`` from ``(q, q̇)`` with first stage ``a1``; also
-        returns the last stage's acceleration."""
-        half, sixth = 0.5 * h, h / 6.0
-        v2 = v + half * a1
-        a2 = self.derivative(q + half * v, v2, tau)
-        v3 = v + half * a2
-        a3 = self.derivative(q + half * v2, v3, tau)
-        v4 = v + h * a3
-        a4 = self.derivative(q + h * v3, v4, tau)
-        return q + sixth * (v + 2.0 * (v2 + v3) + v4), v + sixth * (a1 + 2.0 * (a2 + a3) + a4), a4
+        returns the last stage's acceleration. On the stacked state ``x = [q; q̇]`` and stage
+        slopes ``k = [q̇; q̈]``: fewer, larger array operations."""
+        n, half = len(q), 0.5 * h
+        x, k1 = np.concatenate((q, v)), np.concatenate((v, a1))
+        x2 = x + half * k1
+        k2 = np.concatenate((x2[n:], self.derivative(x2[:n], x2[n:], tau)))
+        x3 = x + half * k2
+        k3 = np.concatenate((x3[n:], self.derivative(x3[:n], x3[n:], tau)))
+        x4 = x + h * k3
+        a4 = self.derivative(x4[:n], x4[n:], tau)
+        k23 = k2 + k3
+        x = x + (h / 6.0) * (k1 + k23 + k23 + np.concatenate((x4[n:], a4)))
+        return x[:n], x[n:], a4
 
     def _locate_impact(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, a1: np.ndarray, h: float
