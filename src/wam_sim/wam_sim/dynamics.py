@@ -135,6 +135,7 @@ class ContactDynamics:
         self.in_contact = np.zeros(environment.count, dtype=bool)
         self._in_contact: list[bool] = [False] * environment.count
         self._active: list[int] = []
+        self._all_active = environment.count == 0
         self._rows_independent: bool | None = None
         self._free = environment.count == 0
         self._compliant = not self._free and environment.kind is ContactKind.COMPLIANT
@@ -152,6 +153,7 @@ class ContactDynamics:
         self._in_contact = self.in_contact.tolist()
         self._rows_independent = None
         self._active = np.flatnonzero(self.in_contact).tolist()
+        self._all_active = len(self._active) == len(self._in_contact)
 
     def update_active_set(self, q: np.ndarray, v: np.ndarray) -> bool:
         """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``.
@@ -219,7 +221,7 @@ class ContactDynamics:
         if not evaluated:
             contacts.evaluate(self.data, q, v)
         rows, drift = contacts.rows, self.stabilised_drift()
-        if len(active) < len(self.forces):
+        if not self._all_active:
             rows, drift = rows[active], drift[active]
         # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
@@ -229,7 +231,7 @@ class ContactDynamics:
         if self._rows_independent:
             a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
             lam = self.data.lambda_c.tolist()
-            if all(f >= 0.0 for f in lam):
+            if min(lam) >= 0.0:  # (a NaN here makes q̈ NaN, which the step rejects)
                 self._store_forces(active, lam)
                 return a.copy()
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
@@ -240,7 +242,7 @@ class ContactDynamics:
 
     def _store_forces(self, active: list[int], lam: list[float] | np.ndarray) -> None:
         """:attr:`forces` ← ``λ`` on the active contacts, zero on the others."""
-        if len(active) == len(self.forces):
+        if self._all_active:
             self.forces[:] = lam
         else:
             self.forces[:] = 0.0
