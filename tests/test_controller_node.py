@@ -201,8 +201,15 @@ def send(plant, goal, feedback=None, paused=True):
             plant.cycle()
     handle = future.result()
     assert handle.accepted
-    for _ in range(3):
-        plant.spin(0.01)  # let the execute callback start the goal (< state_timeout)
+    # EXECUTING is published just before the server queues the execute callback, so a state
+    # sent after it reaches the goal: the goal's first cycle is the plant's next one
+    waiting = (GoalStatus.STATUS_UNKNOWN, GoalStatus.STATUS_ACCEPTED)
+    while handle.status in waiting:
+        assert time.monotonic() < deadline, f"goal not executing: status {handle.status}"
+        if paused:
+            plant.spin(0.01)
+        else:
+            plant.cycle()
     return handle, handle.get_result_async()
 
 
@@ -221,7 +228,8 @@ def test_goal_executed_with_statistics_matching_the_ground_truth(plane_plant):
     assert result.missed_control_cycles == 0
     assert len(feedback) >= 20
     truth = plant.truth[first : first + result.executed_cycles]
-    assert all(c.contact_forces[0] > 0.0 for c in truth)  # the contact held
+    lost = [c.cycle for c in truth if c.contact_forces[0] <= 0.0]
+    assert not lost, f"contact lost at cycles {lost[:10]} (goal from cycle {truth[0].cycle})"
     # the action's statistics agree with the simulator's ground truth
     t0 = truth[0].time
     errors = np.array([reference(plant.path, c.time, 0.0).q - c.positions for c in truth])
