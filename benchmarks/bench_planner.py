@@ -25,10 +25,13 @@ weights, n = 64, 1 kHz samples). Per task:
   usability check); usable = it returned a plan, which then passes
   :func:`wam_planner.usability.check` again here; Newton iterations and solve time;
 * IPOPT: the same discretized P2.6 at n = 64 from the same initial curve (the straight line
-  moved onto the surface, our first curve) at that n; solved = Solve_Succeeded.
+  moved onto the surface, our first curve) at that n; solved = Solve_Succeeded; "A2.3" =
+  its knots can be interpolated on the surface by A2.3 (no change of self-motion branch
+  between two knots), the first condition of a usable plan.
 
-Printed: one line per task, then the rates (usable, IPOPT solved, usable among the tasks
-IPOPT solves), the median solve-time ratio ours/IPOPT on the tasks both solve, and the
+Printed: one line per task, then the rates (usable, IPOPT solved, IPOPT solutions A2.3 can
+interpolate, usable among the tasks IPOPT solves and among those it solves with
+interpolable knots), the median solve-time ratio ours/IPOPT on the tasks both solve, and the
 median relative cost difference. A success=true reply that fails the checks is counted
 as "unsafe" (must be 0). Not a test: timings depend on the machine.
 """
@@ -46,6 +49,7 @@ from scipy.interpolate import interp1d
 from wam_description.model import shared_model
 from wam_planner.discretization import Discretization
 from wam_planner.examples import example_2_3
+from wam_planner.interpolation import Interpolant, InterpolationError
 from wam_planner.ipopt_reference import solve_with_ipopt
 from wam_planner.newton import NewtonSettings, partition_schedule, solve
 from wam_planner.planner import Planner, PlanningError
@@ -182,6 +186,17 @@ def recheck(planner: Planner, request, plan) -> bool:
     return True
 
 
+def interpolable(planner: Planner, request, knots: np.ndarray) -> bool:
+    """Whether A2.3 interpolates IPOPT's knots (all n + 1, equally spaced)."""
+    times = np.linspace(0.0, request.duration, len(knots))
+    try:
+        Interpolant(planner.kinematics, request.surface, times, knots,
+                    request.start_velocity, request.goal_velocity)  # fmt: skip
+    except InterpolationError:
+        return False
+    return True
+
+
 def ipopt(planner: Planner, request):
     """IPOPT from the straight-line curve at the final n (None if that curve fails)."""
     problem = planner.problem(request)
@@ -199,7 +214,7 @@ def robustness(per_kind: int, seed: int) -> None:
     tasks = random_tasks(planner, per_kind, seed)
     rows = []
     print(f"{'task':>16} {'ours':>8} {'it':>4} {'solve s':>8} {'ipopt':>7} {'it':>5} {'s':>7} "
-          f"{'dJ':>8}  stage")  # fmt: skip
+          f"{'A2.3':>5} {'dJ':>8}  stage")  # fmt: skip
     for task in tasks:
         request = task.request
         started = time.perf_counter()
@@ -217,23 +232,29 @@ def robustness(per_kind: int, seed: int) -> None:
             solve_time, iterations, cost = time.perf_counter() - started, 0, np.nan
         reference = ipopt(planner, request)
         solved = reference is not None and reference.status == "Solve_Succeeded"
+        smooth = solved and interpolable(planner, request, reference.knots)
         ref_time = reference.seconds if reference is not None else np.nan
         ref_it = reference.iterations if reference is not None else 0
         difference = abs(cost - reference.cost) / abs(reference.cost) if solved else np.nan
-        rows.append((usable, unsafe, solved, solve_time, ref_time, difference))
+        rows.append((usable, unsafe, solved, smooth, solve_time, ref_time, difference))
         print(
             f"{task.kind + ' ' + str(task.index):>16} {'usable' if usable else 'failed':>8} "
             f"{iterations:4d} {solve_time:8.3f} {'solved' if solved else 'failed':>7} "
-            f"{ref_it:5d} {ref_time:7.3f} {difference:8.1e}  {stage}",
+            f"{ref_it:5d} {ref_time:7.3f} {'yes' if smooth else 'no':>5} {difference:8.1e}  "
+            f"{stage}",
             flush=True,
         )
-    usable, unsafe, solved, ours_t, ref_t, diff = (np.array(c) for c in zip(*rows, strict=True))
+    usable, unsafe, solved, smooth, ours_t, ref_t, diff = (
+        np.array(c) for c in zip(*rows, strict=True)
+    )
     both = usable & solved
     print(f"\ntasks {len(rows)}: usable {usable.mean():.1%}, unsafe successes {int(unsafe.sum())}, "
-          f"IPOPT solved {solved.mean():.1%}")  # fmt: skip
-    if solved.any():
-        print(f"usable among the {int(solved.sum())} tasks IPOPT solves: "
-              f"{usable[solved].mean():.1%}")  # fmt: skip
+          f"IPOPT solved {solved.mean():.1%}, with knots A2.3 interpolates "
+          f"{smooth.mean():.1%}")  # fmt: skip
+    for name, among in (("solves", solved), ("solves with interpolable knots", smooth)):
+        if among.any():
+            print(f"usable among the {int(among.sum())} tasks IPOPT {name}: "
+                  f"{usable[among].mean():.1%}")  # fmt: skip
     if both.any():
         print(
             f"on the {int(both.sum())} tasks both solve: median solve time ours "
