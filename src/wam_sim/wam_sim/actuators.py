@@ -91,8 +91,6 @@ class Actuators:
         self.rng = rng
         self.ripple_on = False
         self.noise_on = False
-        # τ = mt2jt · (K_t i): joint torques of the amplifier currents, ideal motors
-        self._current_to_torque = transmission.mt2jt * transmission.torque_constant
 
     def validate(self, currents) -> np.ndarray:
         """The command as an array, or :class:`InputError` (wrong size, non-finite, too large)."""
@@ -117,13 +115,12 @@ class Actuators:
         """Joint torques (N·m) for a validated command at joint angles ``q``."""
         t = self.transmission
         current = self.applied_currents(currents)
+        motor_torque = t.torque_constant * current
         if self.ripple_on:
-            motor_torque = t.torque_constant * current + self.ripple.motor_torque(
+            motor_torque = motor_torque + self.ripple.motor_torque(
                 t.motor_positions(q), current, t.torque_constant
             )
-            tau = t.joint_torques(motor_torque)
-        else:
-            tau = self._current_to_torque.dot(current)
+        tau = t.joint_torques(motor_torque)
         if self.noise_on:
             tau = tau + self.torque_noise_std * self.rng.standard_normal(len(tau))
         return tau

@@ -187,10 +187,6 @@ class ContactKinematics:
             ]
         )
         self._offsets = self.offsets.tolist()
-        # [skew(n₁)ᵀ … skew(n_m)ᵀ]: times the stacked λᵢ cᵢ, the moment Σ λᵢ cᵢ × nᵢ
-        self._moments = np.zeros((3, 3 * m))
-        for i, n in enumerate(self.normals):
-            self._moments[:, 3 * i : 3 * i + 3] = pin.skew(n).T
         # The points [c₁ … c_m, c̈₁ … c̈_m, 1] (centres, their accelerations at q̈ = 0, a 1)
         # map in one product to the terms [N₁ᵀ … N_mᵀ, φ, Ṅ_jᵀ q̇]: the contact wrenches
         # Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ (Eq. 4.2.6), whose products with the frames' Jacobian in the
@@ -277,6 +273,10 @@ class ContactKinematics:
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting
-        through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes."""
-        torque = self._moments.dot((centres * forces[:, None]).reshape(-1))
-        return pin.Force(forces.dot(self.normals), torque)
+        through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes
+        (the wrench rows of :meth:`evaluate`'s point map, for these centres)."""
+        m = len(self.frame_ids)
+        points = np.zeros(6 * m + 1)
+        points[: 3 * m], points[-1] = np.asarray(centres).reshape(-1), 1.0
+        rows = self._point_map[: 6 * m].dot(points).reshape(m, 6)
+        return pin.Force(forces.dot(rows))
