@@ -162,7 +162,8 @@ def test_nested_messages_and_booleans():
     writer.stamp(5, 999_999_999)
     msg = writer.message()
     assert (msg.active, msg.in_contact, msg.wrench.torque.z) == (True, False, -math.pi)
-    assert (msg.cycle, msg.header.stamp.sec, msg.header.stamp.nanosec) == (2**63 + 1, 5, 999_999_999)
+    stamp = msg.header.stamp
+    assert (msg.cycle, stamp.sec, stamp.nanosec) == (2**63 + 1, 5, 999_999_999)
     view = layout.read(writer.serialized())
     assert view.active is True and view.wrench.torque.z == -math.pi and view.cycle == 2**63 + 1
 
@@ -170,4 +171,17 @@ def test_nested_messages_and_booleans():
 def test_sequences_of_messages_are_refused():
     with pytest.raises(TypeError, match="sequence of messages"):
         FixedLayout(DiagnosticArray(status=[DiagnosticStatus()]))
-    assert list(FixedLayout(DiagnosticArray()).fields) == ["header.stamp.sec", "header.stamp.nanosec"]
+    empty = FixedLayout(DiagnosticArray())  # an empty one is constant
+    assert list(empty.fields) == ["header.stamp.sec", "header.stamp.nanosec"]
+
+
+def test_a_block_of_scalars_back_to_back():
+    layout = loop_messages.wrench("wam_base")
+    writer = layout.writer()
+    writer.block("wrench.force.x", 6)[:] = [1, 2, 3, 4, 5, 6]
+    f, t = writer.message().wrench.force, writer.message().wrench.torque
+    assert [f.x, f.y, f.z, t.x, t.y, t.z] == [1, 2, 3, 4, 5, 6]
+    with pytest.raises(KeyError):
+        writer.block("wrench.force.x", 7)
+    with pytest.raises(KeyError):
+        writer.block("header.stamp.sec", 3)

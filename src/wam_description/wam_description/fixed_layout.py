@@ -72,7 +72,7 @@ class Field(NamedTuple):
 
 
 def _slots(msg: Any) -> list[tuple[str, Any]]:
-    return list(zip(msg.get_fields_and_field_types(), type(msg).SLOT_TYPES))
+    return list(zip(msg.get_fields_and_field_types(), type(msg).SLOT_TYPES, strict=True))
 
 
 def _path_value(msg: Any, path: str) -> tuple[Any, str]:
@@ -233,14 +233,14 @@ class FixedLayout:
             return f"new({key}, ({', '.join(items)},))"
 
         source = f"lambda data: (lambda v: {expression(template, '')})(unpack(data))"
-        return eval(source, namespace)  # noqa: S307 - built from field names and numbers
+        return eval(source, namespace)
 
     def matches(self, data: bytes) -> bool:
         """Whether ``data`` is a serialized message of this layout (bytes after its end, as
         some serializers leave, are ignored, as CDR readers do)."""
         if len(data) < self.size:
             return False
-        for a, b, constant in self._constants:
+        for a, b, constant in self._constants:  # noqa: SIM110 - a loop is faster than all()
             if data[a:b] != constant:
                 return False
         return True
@@ -273,6 +273,16 @@ class LayoutWriter:
 
     def __getitem__(self, path: str) -> np.ndarray:
         return self.views[path]
+
+    def block(self, path: str, count: int) -> np.ndarray:
+        """A view of ``count`` scalars of one type that lie back to back from ``path`` on
+        (e.g. the six numbers of a ``geometry_msgs/Wrench``)."""
+        first = self.layout.fields[path]
+        step = first.dtype.itemsize
+        scalars = {(f.offset, f.dtype) for f in self.layout.fields.values() if f.scalar}
+        if any((first.offset + i * step, first.dtype) not in scalars for i in range(count)):
+            raise KeyError(f"{count} scalars from {path} are not back to back")
+        return np.ndarray((count,), first.dtype, self.buffer, first.offset)
 
     def stamp(self, sec: int, nanosec: int) -> None:
         """Set ``header.stamp``."""

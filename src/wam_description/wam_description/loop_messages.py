@@ -18,7 +18,12 @@ from std_msgs.msg import Header
 
 from wam_description import names
 from wam_description.fixed_layout import FixedLayout
-from wam_interfaces.msg import EncoderCounts, JointTorqueCommand, MotorCurrentCommand
+from wam_interfaces.msg import (
+    EncoderCounts,
+    HybridReference,
+    JointTorqueCommand,
+    MotorCurrentCommand,
+)
 
 JOINTS = len(names.JOINT_NAMES)
 ZEROS = [0.0] * JOINTS
@@ -49,9 +54,7 @@ def wrench(frame: str) -> FixedLayout:
 @cache
 def encoder_counts() -> FixedLayout:
     """``wam/motors/encoder_counts``: one counter per motor."""
-    return FixedLayout(
-        EncoderCounts(header=Header(frame_id=names.BASE_FRAME), counts=[0] * JOINTS)
-    )
+    return FixedLayout(EncoderCounts(header=Header(frame_id=names.BASE_FRAME), counts=[0] * JOINTS))
 
 
 @cache
@@ -64,6 +67,19 @@ def motor_current_command() -> FixedLayout:
 def joint_torque_command() -> FixedLayout:
     """``wam/joint_torque_command``: one torque per joint."""
     return FixedLayout(JointTorqueCommand(effort=ZEROS))
+
+
+@cache
+def hybrid_reference() -> FixedLayout:
+    """``wam/hybrid_control/reference``: the controller's reference of each cycle."""
+    return FixedLayout(
+        HybridReference(
+            header=Header(frame_id=names.BASE_FRAME),
+            positions=ZEROS,
+            velocities=ZEROS,
+            accelerations=ZEROS,
+        )
+    )
 
 
 @cache

@@ -52,9 +52,9 @@ from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 
-from wam_description import names
+from wam_description import loop_messages, names
+from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
@@ -215,19 +215,21 @@ class Jr3Node(Node):
         self.compensator = ForceCompensator(shared_model(payload), calibration, gravity())
 
     def _make_interfaces(self) -> None:
-        self.compensated_msg = WrenchStamped()
-        self.compensated_msg.header.frame_id = names.SENSOR_FRAME
-        self.contact_msg = WrenchStamped()
-        self.contact_msg.header.frame_id = names.BASE_FRAME
+        self.compensated_out = loop_messages.wrench(names.SENSOR_FRAME).writer()
+        self.compensated = self.compensated_out.block("wrench.force.x", 6)
+        self.contact_out = loop_messages.wrench(names.BASE_FRAME).writer()
+        self.contact = self.contact_out.block("wrench.force.x", 6)
         pub = self.create_publisher
         self.compensated_pub = pub(WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
         self.contact_pub = pub(WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
-        self.raw_sub = self.create_subscription(
-            WrenchStamped, names.FT_RAW_TOPIC, self.on_raw, RECEIVED
-        )
-        self.state_sub = self.create_subscription(
-            JointState, names.JOINT_STATES_TOPIC, self.on_joint_states, RECEIVED
-        )
+        subscribe(
+            self, loop_messages.wrench(names.SENSOR_FRAME), names.FT_RAW_TOPIC, self.on_raw,
+            RECEIVED,
+        )  # fmt: skip
+        subscribe(
+            self, loop_messages.joint_states(), names.JOINT_STATES_TOPIC, self.on_joint_states,
+            RECEIVED,
+        )  # fmt: skip
         self.raw_stamps, self.state_stamps = StampOrder(math.inf), StampOrder(math.inf)
         self.q: np.ndarray | None = None
         self.q_stamp = -math.inf
@@ -243,7 +245,7 @@ class Jr3Node(Node):
             f"rejected {kind} ({total} so far): {err}", throttle_duration_sec=1.0
         )
 
-    def on_joint_states(self, msg: JointState) -> None:
+    def on_joint_states(self, msg: Any) -> None:
         try:
             q = joint_vector("joint_states.position", msg.name, msg.position)
             stamp = seconds(msg.header.stamp)
@@ -262,7 +264,7 @@ class Jr3Node(Node):
             self.pending = None
             self.process(raw, header)
 
-    def on_raw(self, msg: WrenchStamped) -> None:
+    def on_raw(self, msg: Any) -> None:
         w = msg.wrench
         try:
             if msg.header.frame_id not in ("", names.SENSOR_FRAME):
@@ -291,15 +293,15 @@ class Jr3Node(Node):
 
     def process(self, raw: np.ndarray, header) -> None:
         compensated, contact = self.compensator.compensate(self.q, raw)
+        stamp = header.stamp
         if self.compensated_pub.get_subscription_count():  # no message for nobody
-            msg = self.compensated_msg
-            msg.header.stamp = header.stamp
-            _set_wrench(msg.wrench, compensated)
-            self.compensated_pub.publish(msg)
-        msg = self.contact_msg  # the controller's input: always, and last of the two
-        msg.header.stamp = header.stamp
-        _set_wrench(msg.wrench, contact)
-        self.contact_pub.publish(msg)
+            self.compensated_out.stamp(stamp.sec, stamp.nanosec)
+            self.compensated[:] = compensated
+            self.compensated_pub.publish(self.compensated_out.serialized())
+        out = self.contact_out  # the controller's input: always, and last of the two
+        out.stamp(stamp.sec, stamp.nanosec)
+        self.contact[:] = contact
+        self.contact_pub.publish(out.serialized())
         self.status["published"] += 1
         if self.calibrator is not None and self._still:
             self._add_reading(raw)

@@ -59,7 +59,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from wam_description import names
+from wam_description import loop_messages, names
+from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LATCHED,
@@ -81,7 +82,7 @@ from wam_drivers.port_io import DevPort, PortAccessError
 from wam_drivers.safety import OutputSafety, OutputState
 from wam_drivers.servotogo import CardError, ServoToGoCard
 from wam_drivers.stg_driver import StgDriver
-from wam_interfaces.msg import EncoderCounts, JointTorqueCommand, MotorCurrentCommand
+from wam_interfaces.msg import MotorCurrentCommand
 
 NODE_NAME = "stg_driver_node"
 BACKENDS = ("simulated", "hardware")
@@ -245,8 +246,9 @@ class StgDriverNode(Node):
 
     # --- set-up --------------------------------------------------------------------------
     def _make_messages(self) -> None:
-        self.state_msg = JointState(name=list(names.JOINT_NAMES))
-        self.current_msg = MotorCurrentCommand()
+        self.state_out = loop_messages.joint_states().writer()
+        self.current_out = loop_messages.motor_current_command().writer()
+        self.current_sent = self.current_out.serialized()  # the last currents sent
         self.diagnostic = DiagnosticStatus(
             name=f"{self.get_fully_qualified_name()}: outputs", hardware_id="wam"
         )
@@ -256,9 +258,10 @@ class StgDriverNode(Node):
         self.state_pub = pub(JointState, names.JOINT_STATES_TOPIC, PUBLISHED)
         self.diagnostics_pub = pub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, 10)
         self.outputs_pub = pub(Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, LATCHED)
-        self.create_subscription(
-            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, self.on_command, RECEIVED
-        )
+        subscribe(
+            self, loop_messages.joint_torque_command(), names.JOINT_TORQUE_COMMAND_TOPIC,
+            self.on_command, RECEIVED,
+        )  # fmt: skip
         self.create_service(SetBool, names.DRIVER_ENABLE_SERVICE, self.on_enable)
         self.create_service(Trigger, names.DRIVER_EMERGENCY_STOP_SERVICE, self.on_emergency_stop)
         publish_rejections_periodically(
@@ -269,9 +272,10 @@ class StgDriverNode(Node):
             self.current_pub = pub(
                 MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, PUBLISHED
             )
-            self.create_subscription(
-                EncoderCounts, names.ENCODER_COUNTS_TOPIC, self.on_counts, RECEIVED
-            )
+            subscribe(
+                self, loop_messages.encoder_counts(), names.ENCODER_COUNTS_TOPIC,
+                self.on_counts, RECEIVED,
+            )  # fmt: skip
             self.create_timer(TIMEOUT_CHECK_PERIOD, self.on_timeout_check)
         else:
             self._hardware_cycle = 0
@@ -315,11 +319,11 @@ class StgDriverNode(Node):
         ns = round(cycle * self.period * 1e9)
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
-    def on_counts(self, msg: EncoderCounts) -> None:
+    def on_counts(self, msg: Any) -> None:
         driver = self.driver
         if msg.cycle == driver.cycle:
             if driver.answered:
-                self.current_pub.publish(self.current_msg)  # a resend: ours may be lost
+                self.current_pub.publish(self.current_sent)  # a resend: ours may be lost
             return
         try:
             self._check_counts(msg)
@@ -332,7 +336,7 @@ class StgDriverNode(Node):
         self.publish_state(msg.header.stamp, positions)
         self.answer()
 
-    def _check_counts(self, msg: EncoderCounts) -> None:
+    def _check_counts(self, msg: Any) -> None:
         """Refuse a sample before it reaches the emulated card's inputs."""
         t, last = self.transmission, self.driver.cycle
         if last is not None and msg.cycle < last:
@@ -357,12 +361,11 @@ class StgDriverNode(Node):
         self._report_state_change()
         self.publish_state(self.stamp(cycle), positions)
 
-    def publish_state(self, stamp: Time, positions: np.ndarray) -> None:
-        msg = self.state_msg
-        msg.header.stamp = stamp
-        msg.position = positions.tolist()
-        msg.effort = self.driver.effort.tolist()
-        self.state_pub.publish(msg)
+    def publish_state(self, stamp: Any, positions: np.ndarray) -> None:
+        out = self.state_out
+        out.stamp(stamp.sec, stamp.nanosec)
+        out["position"][:], out["effort"][:] = positions, self.driver.effort
+        self.state_pub.publish(out.serialized())
 
     def answer(self) -> None:
         """Simulated backend: send the answered cycle's currents (the emulated amplifiers)."""
@@ -370,13 +373,14 @@ class StgDriverNode(Node):
         self._report_state_change()
         if not self.simulated or not driver.answered:
             return
-        msg = self.current_msg
-        msg.header.stamp = self.state_msg.header.stamp
-        msg.cycle = driver.cycle
-        msg.currents = self.amplifiers.currents(self.emulator).tolist()
-        self.current_pub.publish(msg)
+        out, state = self.current_out, self.state_out
+        out.stamp(state["header.stamp.sec"], state["header.stamp.nanosec"])
+        out["cycle"][()] = driver.cycle
+        out["currents"][:] = self.amplifiers.currents(self.emulator)
+        self.current_sent = out.serialized()
+        self.current_pub.publish(self.current_sent)
 
-    def on_command(self, msg: JointTorqueCommand) -> None:
+    def on_command(self, msg: Any) -> None:
         driver = self.driver
         was_answered = driver.answered
         try:

@@ -2,8 +2,9 @@
 
 Subscribes ``wam/joint_states`` (the driver's measured positions), publishes
 ``wam/joint_states_estimated`` (``sensor_msgs/JointState``: estimated positions and
-velocities, the input's effort passed through), same header stamp as the input, from the
-input callback (event-driven, no timer on the 1 kHz path). The mathematics is
+velocities, the input's effort passed through, NaN if it has none), same header stamp as the
+input, from the input callback (event-driven, no timer on the 1 kHz path; both topics in the
+fixed layouts of :mod:`wam_description.loop_messages`). The mathematics is
 :mod:`wam_drivers.velocity_estimation` (per-motor filters, J2/J3 differential); the filter is
 discretized at the actual period between stamps.
 
@@ -18,11 +19,13 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from wam_description import names
+from wam_description import loop_messages, names
+from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LOOP_PUBLISHED,
     log_interfaces,
@@ -97,6 +100,9 @@ def settings_from(values: dict[str, Any]) -> EstimatorSettings:
     )
 
 
+NO_EFFORT = np.full(len(names.JOINT_NAMES), np.nan)  # the input had none: unknown
+
+
 class VelocityEstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
@@ -109,11 +115,12 @@ class VelocityEstimatorNode(Node):
         self.params = LiveParameters(
             self, PACKAGE, NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
         )
-        self.out = JointState(name=list(names.JOINT_NAMES))
+        self.out = loop_messages.joint_states_full().writer()
         self.pub = self.create_publisher(JointState, names.JOINT_STATES_ESTIMATED_TOPIC, PUBLISHED)
-        self.create_subscription(
-            JointState, names.JOINT_STATES_TOPIC, self.on_joint_states, RECEIVED
-        )
+        subscribe(
+            self, loop_messages.joint_states(), names.JOINT_STATES_TOPIC, self.on_joint_states,
+            RECEIVED,
+        )  # fmt: skip
         self.diagnostics_timer = publish_rejections_periodically(
             self,
             self.rejections,
@@ -143,6 +150,11 @@ class VelocityEstimatorNode(Node):
     def on_joint_states(self, msg: JointState) -> None:
         try:
             q = joint_vector("joint_states.position", msg.name, msg.position)
+            effort = (
+                joint_vector("joint_states.effort", msg.name, msg.effort)
+                if len(msg.effort)
+                else NO_EFFORT
+            )
             elapsed = self.stamps.check("joint_states", seconds(msg.header.stamp))
         except DuplicateStampError:
             self.status["duplicates"] += 1
@@ -156,10 +168,10 @@ class VelocityEstimatorNode(Node):
             self.estimator.reset()
             elapsed = self.nominal_period
         q_hat, v_hat = self.estimator.step(q, elapsed)
-        out = self.out
-        out.header = msg.header
-        out.position, out.velocity, out.effort = q_hat.tolist(), v_hat.tolist(), msg.effort
-        self.pub.publish(out)
+        out, stamp = self.out, msg.header.stamp
+        out.stamp(stamp.sec, stamp.nanosec)
+        out["position"][:], out["velocity"][:], out["effort"][:] = q_hat, v_hat, effort
+        self.pub.publish(out.serialized())
         self.status["estimates"] += 1
 
 

@@ -50,15 +50,14 @@ import time
 from typing import Any, NamedTuple
 
 import numpy as np
-from geometry_msgs.msg import WrenchStamped
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.task import Future
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 
-from wam_description import names
+from wam_description import loop_messages, names
+from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LATCHED,
@@ -212,21 +211,24 @@ class ControllerNode(Node):
             "wrench_waits": 0,  # states that waited for their cycle's wrench
             "wrench_wait_timeouts": 0,  # ... and were answered without it after wrench_wait
         }
-        self.command = JointTorqueCommand()
+        self.command = loop_messages.joint_torque_command().writer()
+        self.command_sent: tuple[int, bytes] | None = None  # the last command: cycle, bytes
         self.pub = self.create_publisher(
             JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
         )
-        self.reference = HybridReference()
-        self.reference.header.frame_id = names.BASE_FRAME
+        self.reference = loop_messages.hybrid_reference().writer()
+        self.reference_wrench = self.reference.block("wrench.force.x", 6)
         self.reference_pub = self.create_publisher(
             HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
         )
-        self.create_subscription(
-            JointState, names.JOINT_STATES_ESTIMATED_TOPIC, self.on_state, RECEIVED
-        )
-        self.create_subscription(
-            WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, self.on_wrench, RECEIVED
-        )
+        subscribe(
+            self, loop_messages.joint_states_full(), names.JOINT_STATES_ESTIMATED_TOPIC,
+            self.on_state, RECEIVED,
+        )  # fmt: skip
+        subscribe(
+            self, loop_messages.wrench(names.BASE_FRAME), names.FT_CONTACT_WRENCH_TOPIC,
+            self.on_wrench, RECEIVED,
+        )  # fmt: skip
         self.create_subscription(Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, self.on_outputs, LATCHED)
         self.action_server = ActionServer(
             self,
@@ -269,7 +271,7 @@ class ControllerNode(Node):
         t = seconds(stamp)
         return t, round(t / self.period)
 
-    def on_wrench(self, msg: WrenchStamped) -> None:
+    def on_wrench(self, msg: Any) -> None:
         try:
             if msg.header.frame_id not in ("", names.BASE_FRAME):
                 raise InputError(f"frame_id {msg.header.frame_id!r} is not {names.BASE_FRAME!r}")
@@ -290,11 +292,11 @@ class ControllerNode(Node):
         if self.waiting is not None and self.wrench_cycle >= self.waiting.cycle:
             self._answer(self.waiting)
 
-    def _state(self, msg: JointState) -> tuple[np.ndarray, np.ndarray]:
+    def _state(self, msg: Any) -> tuple[np.ndarray, np.ndarray]:
         q = joint_vector("joint_states_estimated.position", msg.name, msg.position)
         return q, joint_vector("joint_states_estimated.velocity", msg.name, msg.velocity)
 
-    def on_state(self, msg: JointState) -> None:
+    def on_state(self, msg: Any) -> None:
         try:
             q, v = self._state(msg)
         except InputError as err:
@@ -303,8 +305,8 @@ class ControllerNode(Node):
         t, cycle = self._cycle(msg.header.stamp)
         if self.state_cycle is not None and cycle <= self.state_cycle:
             if cycle == self.state_cycle:  # a resend: our command may have been lost
-                if self.command.cycle == cycle:
-                    self.pub.publish(self.command)
+                if self.command_sent is not None and self.command_sent[0] == cycle:
+                    self.pub.publish(self.command_sent[1])
                 return
             if self.active is not None:
                 self.reject(
@@ -356,10 +358,11 @@ class ControllerNode(Node):
             state.q, state.v, state.t, cycle, self.wrench, self.wrench_cycle, self.period
         )
         command = self.command
-        command.header.stamp = stamp
-        command.cycle = cycle
-        command.effort = tau.tolist()
-        self.pub.publish(command)
+        command.stamp(stamp.sec, stamp.nanosec)
+        command["cycle"][()] = cycle
+        command["effort"][:] = tau
+        self.command_sent = (cycle, command.serialized())
+        self.pub.publish(self.command_sent[1])
         self.publish_reference(stamp, cycle)
         self.status["commands"] += 1
         if self.active is not None:
@@ -370,15 +373,14 @@ class ControllerNode(Node):
         if anything subscribes (it costs the 1 kHz loop CPU otherwise)."""
         if not self.reference_pub.get_subscription_count():
             return
-        c, msg = self.controller, self.reference
+        c, out = self.controller, self.reference
         ref = c.reference
-        msg.header.stamp, msg.cycle = stamp, cycle
-        msg.active, msg.in_contact = c.reference_active, c.reference_in_contact
-        msg.positions, msg.velocities = ref.q.tolist(), ref.v.tolist()
-        msg.accelerations = ref.a.tolist()
-        f, m = msg.wrench.force, msg.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = ref.wrench.tolist()
-        self.reference_pub.publish(msg)
+        out.stamp(stamp.sec, stamp.nanosec)
+        out["cycle"][()] = cycle
+        out["active"][()], out["in_contact"][()] = c.reference_active, c.reference_in_contact
+        out["positions"][:], out["velocities"][:] = ref.q, ref.v
+        out["accelerations"][:], self.reference_wrench[:] = ref.a, ref.wrench
+        self.reference_pub.publish(out.serialized())
 
     # --- goals ----------------------------------------------------------------------------
     def _report(self, outcome) -> None:

@@ -67,7 +67,8 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from wam_description import names
+from wam_description import loop_messages, names
+from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
@@ -80,7 +81,7 @@ from wam_description.parameters import LiveParameters, Spec
 from wam_description.rejections import InputError, RejectionCounter
 from wam_description.urdf import build_urdf
 from wam_description.validation import finite_vector, positive
-from wam_interfaces.msg import EncoderCounts, JointAccelerations, MotorCurrentCommand
+from wam_interfaces.msg import EncoderCounts, JointAccelerations
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
@@ -352,15 +353,13 @@ class SimNode(Node):
     # --- set-up --------------------------------------------------------------------------
     def _make_messages(self) -> None:
         joints = list(names.JOINT_NAMES)
-        self.clock_msg = Clock()
-        self.counts_msg = EncoderCounts(
-            counter_bits=self.sim.transmission.counter_bits,
-            counts_per_revolution=self.sim.transmission.counts_per_revolution,
-        )
-        self.counts_msg.header.frame_id = names.BASE_FRAME
-        self.ft_msg = WrenchStamped()
-        self.ft_msg.header.frame_id = names.SENSOR_FRAME
-        self.state_msg = JointState(name=joints)
+        self.clock_out = loop_messages.clock().writer()
+        self.counts_out = loop_messages.encoder_counts().writer()
+        self.counts_out["counter_bits"][()] = self.sim.transmission.counter_bits
+        self.counts_out["counts_per_revolution"][()] = self.sim.transmission.counts_per_revolution
+        self.ft_out = loop_messages.wrench(names.SENSOR_FRAME).writer()
+        self.ft_wrench = self.ft_out.block("wrench.force.x", 6)
+        self.state_out = loop_messages.joint_states_full().writer()
         self.acceleration_msg = JointAccelerations(name=joints)
         self.contact_msgs = [WrenchStamped() for _ in range(MAX_CONTACTS)]
         for msg in self.contact_msgs:
@@ -386,9 +385,10 @@ class SimNode(Node):
         self.tf_pub = pub(TFMessage, names.TF_TOPIC, TF)
         self.tf_static_pub = pub(TFMessage, names.TF_STATIC_TOPIC, LATCHED)
         self.description_pub = pub(String, names.ROBOT_DESCRIPTION_TOPIC, LATCHED)
-        self.create_subscription(
-            MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, self.on_command, RECEIVED
-        )
+        subscribe(
+            self, loop_messages.motor_current_command(), names.MOTOR_CURRENT_COMMAND_TOPIC,
+            self.on_command, RECEIVED,
+        )  # fmt: skip
         self.create_service(ResetSimulation, names.SIM_RESET_SERVICE, self.on_reset)
         self.create_service(
             SetEnvironment, names.SIM_SET_ENVIRONMENT_SERVICE, self.on_set_environment
@@ -421,19 +421,18 @@ class SimNode(Node):
     def publish_sensors(self) -> None:
         """/clock, encoder counts and the raw JR3 wrench of the current cycle."""
         sim = self.sim
-        stamp = self.stamp(sim.cycle)
+        sec, nanosec = divmod(sim.cycle * self.period_ns, 1_000_000_000)
         if self.clock_pub.get_subscription_count():  # nodes with use_sim_time
-            self.clock_msg.clock = stamp
-            self.clock_pub.publish(self.clock_msg)
-        counts = self.counts_msg
-        counts.header.stamp, counts.cycle = stamp, sim.cycle
-        counts.counts = sim.counts.astype(np.int32).tolist()
-        self.counts_pub.publish(counts)
-        ft = self.ft_msg
-        ft.header.stamp = stamp
-        f, m = ft.wrench.force, ft.wrench.torque
-        f.x, f.y, f.z, m.x, m.y, m.z = sim.wrench.tolist()
-        self.ft_pub.publish(ft)
+            clock = self.clock_out
+            clock["clock.sec"][()], clock["clock.nanosec"][()] = sec, nanosec
+            self.clock_pub.publish(clock.serialized())
+        counts = self.counts_out
+        counts.stamp(sec, nanosec)
+        counts["cycle"][()], counts["counts"][:] = sim.cycle, sim.counts
+        self.counts_pub.publish(counts.serialized())
+        self.ft_out.stamp(sec, nanosec)
+        self.ft_wrench[:] = sim.wrench
+        self.ft_pub.publish(self.ft_out.serialized())
         self._sent[sim.cycle % SENT_KEPT] = time.monotonic()
 
     def publish_truth(self, truth: CycleTruth) -> None:
@@ -441,11 +440,11 @@ class SimNode(Node):
         message is built for a topic nobody reads: the loop's CPU goes to the loop)."""
         stamp = self.stamp(truth.cycle)
         if self.state_pub.get_subscription_count():
-            state = self.state_msg
-            state.header.stamp = stamp
-            state.position, state.velocity = truth.positions.tolist(), truth.velocities.tolist()
-            state.effort = truth.torques.tolist()
-            self.state_pub.publish(state)
+            state = self.state_out
+            state.stamp(stamp.sec, stamp.nanosec)
+            state["position"][:], state["velocity"][:] = truth.positions, truth.velocities
+            state["effort"][:] = truth.torques
+            self.state_pub.publish(state.serialized())
         if self.acceleration_pub.get_subscription_count():
             acceleration = self.acceleration_msg
             acceleration.header.stamp = stamp
@@ -523,7 +522,7 @@ class SimNode(Node):
         total = self.rejections.count(kind)
         self.get_logger().warning(f"rejected {kind} ({total} so far): {message}")
 
-    def on_command(self, msg: MotorCurrentCommand) -> None:
+    def on_command(self, msg: Any) -> None:
         try:
             currents = self.sim.actuators.validate(msg.currents)
         except InputError as err:
