@@ -12,6 +12,22 @@ from wam_description.validation import finite_vector, joint_vector, non_negative
 
 def test_finite_vector_accepts_and_converts():
     assert np.array_equal(finite_vector("q", [1, 2.5], 2), [1.0, 2.5])
+    huge = [1.7e308, 1.7e308, 1e308]  # their sum overflows to inf
+    assert np.array_equal(finite_vector("q", huge), huge)
+    assert finite_vector("q", []).size == 0
+
+
+def test_finite_vector_finds_every_non_finite_on_random_vectors():
+    rng = np.random.default_rng(5)
+    for _ in range(500):
+        values = rng.choice([0.0, 1.0, -2.5, 1e308, -1e308, math.nan, math.inf, -math.inf],
+                            rng.integers(1, 8))  # fmt: skip
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            with pytest.raises(InputError, match=rf"q\[{bad[0]}\]"):
+                finite_vector("q", values)
+        else:
+            assert np.array_equal(finite_vector("q", values), values)
 
 
 @pytest.mark.parametrize(

@@ -24,7 +24,9 @@ def finite_vector(name: str, values: Sequence[float], size: int | None = None) -
         raise InputError(f"{name}: expected a list of numbers, got shape {array.shape}")
     if size is not None and array.size != size:
         raise InputError(f"{name}: {array.size} values, expected {size}")
-    bad = np.flatnonzero(~np.isfinite(array))
+    if math.isfinite(sum(array.tolist())):  # the 1 kHz loop's case, in a microsecond
+        return array
+    bad = np.flatnonzero(~np.isfinite(array))  # a NaN or ±inf, or only an overflowing sum
     if bad.size:
         raise InputError(f"{name}[{bad[0]}]: not a finite number ({array[bad[0]]})")
     return array

@@ -187,6 +187,47 @@ def test_rounding_of_stamp_differences_does_not_rediscretize():
     assert kf.period == T + 1e-6
 
 
+@pytest.mark.parametrize("order", ORDERS)
+def test_the_converged_gain_gives_the_full_recursions_estimates(order, monkeypatch):
+    """Seeded random quantized motions with period changes: the filter that freezes its gain
+    once the covariance converged gives the estimates of one that never does, to 1e-9 of
+    their range, and the frozen gain is the Riccati equation's steady-state gain."""
+    rng = np.random.default_rng(order)
+    intensity = [1e3, 1e4, 1e5, 1e6] if order == 3 else [1e1, 1e2, 1e3, 1e4]
+    frozen, full = KinematicKalman(order, intensity, R, T), KinematicKalman(order, intensity, R, T)
+    periods = np.where(rng.random(3000) < 0.01, 2 * T, T)  # an occasional late sample
+    t = np.cumsum(periods)
+    motion = np.sin(np.outer(t, rng.uniform(0.5, 5.0, 4)) + rng.uniform(0, 6, 4))
+    frozen_steps = 0
+    for k, (period, m) in enumerate(zip(periods, QUANTUM * np.round(motion / QUANTUM),
+                                        strict=True)):  # fmt: skip
+        x1, v1 = frozen.step(m, period)
+        frozen_steps += frozen.converged_gain is not None
+        monkeypatch.setattr("wam_drivers.kalman.CONVERGED", -1.0)  # never converged
+        x2, v2 = full.step(m, period)
+        monkeypatch.undo()
+        assert full.converged_gain is None
+        np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(v1, v2, rtol=0, atol=1e-9 * 30.0, err_msg=f"sample {k}")
+    assert frozen_steps > len(periods) / 10  # the frozen gain was used (low Q: slow to converge)
+    steady = np.array([steady_state_gain(order, q, R, T) for q in intensity])
+    frozen.step(m, T)  # the last period may have been 2T: converge at T again
+    for _ in range(500):
+        frozen.step(m, T)
+    assert frozen.converged_gain is not None
+    gain = frozen.converged_gain.reshape(4, order, 4)
+    np.testing.assert_allclose(np.einsum("iji->ij", gain), steady, rtol=1e-9)
+
+
+def test_a_period_change_thaws_the_gain():
+    kf = KinematicKalman(2, [1e3], R, T)
+    for _ in range(100):
+        kf.step(np.zeros(1), T)
+    assert kf.converged_gain is not None
+    kf.step(np.zeros(1), 2 * T)
+    assert kf.converged_gain is None
+
+
 def test_block_diagonal_model_of_four_channels():
     """The stacked filter is four independent channels: F and Q are block diagonal with each
     channel's intensity, every other entry zero."""

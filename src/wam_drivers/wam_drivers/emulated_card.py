@@ -113,30 +113,31 @@ class EmulatedServoToGo:
             raise ValueError(f"model must be 1 or 2, got {model}")
         self.base, self.model = base, model
         self.counters = [LS7166() for _ in range(MAX_AXES)]
-        self.dac_words = np.full(MAX_AXES, DAC_ZERO_CODE, dtype=np.int64)
+        self._dac_words = [DAC_ZERO_CODE] * MAX_AXES
+        self._counter_registers = [self._counter_register(offset) for offset in range(DAC_BASE)]
         self._bytes: dict[int, int] = {}
         self._serial_bit = 0
         self._port_d_is_output = False
-        self._last_counts: NDArray | None = None
+        self._last_counts: list[int] | None = None
 
     # --- bus side ----------------------------------------------------------------------
-    def _offset(self, port: int) -> int | None:
-        offset = port - self.base
-        return offset if 0 <= offset < ADDRESS_SPAN else None
+    @property
+    def dac_words(self) -> NDArray:
+        """The 16-bit words written to the eight DACs."""
+        return np.array(self._dac_words, dtype=np.int64)
 
-    @staticmethod
-    def _counter_register(offset: int) -> tuple[int, bool]:
-        """(axis, is_control) of a counter offset 0x00..0x0F."""
+    def _counter_register(self, offset: int) -> tuple[LS7166, bool]:
+        """(counter, is_control) of a counter offset 0x00..0x0F."""
         pair, within = divmod(offset, 4)
-        return 2 * pair + within % 2, within >= 2
+        return self.counters[2 * pair + within % 2], within >= 2
 
     def inb(self, port: int) -> int:
-        offset = self._offset(port)
-        if offset is None:
+        offset = port - self.base
+        if 0 <= offset < DAC_BASE:  # the counters, read every cycle: one table look-up
+            counter, is_control = self._counter_registers[offset]
+            return 0 if is_control else counter.read()
+        if not 0 <= offset < ADDRESS_SPAN:
             return 0xFF  # nothing drives the ISA bus
-        if offset < DAC_BASE:
-            axis, is_control = self._counter_register(offset)
-            return 0 if is_control else self.counters[axis].read()
         if offset < DAC_BASE + 2 * MAX_AXES:
             return 0xFF  # the DACs are write-only
         if offset == BRDTST:
@@ -148,13 +149,12 @@ class EmulatedServoToGo:
         return self._bytes.get(offset, 0)
 
     def outb(self, value: int, port: int) -> None:
-        offset = self._offset(port)
-        if offset is None:
+        offset = port - self.base
+        if not 0 <= offset < ADDRESS_SPAN:
             return
         value &= 0xFF
         if offset < DAC_BASE:
-            axis, is_control = self._counter_register(offset)
-            counter = self.counters[axis]
+            counter, is_control = self._counter_registers[offset]
             if is_control:
                 counter.command(value)
             else:
@@ -162,8 +162,8 @@ class EmulatedServoToGo:
         elif offset < DAC_BASE + 2 * MAX_AXES:
             axis, high = divmod(offset - DAC_BASE, 2)
             shift = 8 * high
-            word = int(self.dac_words[axis])
-            self.dac_words[axis] = (word & ~(0xFF << shift)) | (value << shift)
+            word = self._dac_words[axis]
+            self._dac_words[axis] = (word & ~(0xFF << shift)) | (value << shift)
         elif offset == PORT_DIRECTION:
             self._port_d_is_output = value == PORT_D_OUTPUT
             self._bytes[PORT_D[self.model]] = 0  # a mode set clears the outputs...
@@ -186,15 +186,14 @@ class EmulatedServoToGo:
         Only the change since the previous call reaches the counters (the first call only
         sets the reference), so an offset in the simulator's counts never shows up here.
         """
-        counts = np.asarray(counts, dtype=np.int64)
-        previous, self._last_counts = self._last_counts, counts.copy()
+        counts = [int(c) for c in np.asarray(counts).tolist()]  # 4 numbers: Python ints
+        previous, self._last_counts = self._last_counts, counts
         if previous is None:
             return
         span = 1 << counter_bits
-        delta = (counts - previous) % span
-        delta = np.where(delta >= span // 2, delta - span, delta)
-        for counter, edges in zip(self.counters, delta.tolist(), strict=False):
-            counter.move(edges)
+        for counter, now, before in zip(self.counters, counts, previous, strict=False):
+            delta = (now - before) % span  # the shortest way round the wrap
+            counter.move(delta - span if delta >= span // 2 else delta)
 
     def dac_voltages(self) -> NDArray:
         """Output voltages of the eight DACs."""

@@ -31,7 +31,12 @@ give the same family of filters, shifted by a factor 4 in ``Q``.
 
 The motors are independent, so :class:`KinematicKalman` runs one filter per channel, stacked
 into one ``filterpy.kalman.KalmanFilter`` with block-diagonal matrices (the same numbers as
-separate filters, one predict/update call per cycle).
+separate filters, one predict/update call per cycle). At a constant period the covariance
+recursion converges to its steady state (the discrete Riccati equation, :func:`steady_state_gain`);
+once no entry of the posterior covariance changes by more than :data:`CONVERGED` (relative)
+in a step,
+the gain is converged and the filter goes on with it, ``x ← F x + K (y − H F x)``, without
+filterpy's 12 × 12 covariance update (a 1 kHz cycle's largest cost), until the period changes.
 """
 
 from __future__ import annotations
@@ -45,6 +50,9 @@ from scipy.linalg import block_diag, solve_discrete_are
 
 ORDERS = (2, 3)  # [x, v] (Eqs. C.2.1–C.2.2) and [x, v, a]
 INITIAL_SPREAD = 100.0  # initial derivative uncertainty, in σ_e / T^j
+# Relative change of the posterior covariance in one step below which the gain is taken as
+# converged (the estimates then differ from the full recursion's by that order).
+CONVERGED = 1e-12
 # Periods closer than this (s) share one discretization: stamps are whole nanoseconds, and the
 # difference of two stamps in float seconds carries ~1e-16 s of rounding that must not count.
 PERIOD_RESOLUTION = 1e-9
@@ -121,6 +129,7 @@ class KinematicKalman:
         rows, cols = np.indices((order, order))
         self._block = ((blocks + rows).ravel(), (blocks + cols).ravel())  # the diagonal blocks
         self.period = math.nan
+        self.converged_gain: NDArray | None = None  # K once the recursion converged
         self.set_period(period)
         self.initialized = False
 
@@ -133,6 +142,7 @@ class KinematicKalman:
         self.filter.F[self._block] = np.tile(F1.ravel(), self.channels)
         self.filter.Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
         self.period = period
+        self.converged_gain = None
 
     def initialize(self, positions: ArrayLike, velocities: ArrayLike | None = None) -> None:
         """Start at ``positions`` (and ``velocities``, default 0) with a wide covariance.
@@ -154,6 +164,7 @@ class KinematicKalman:
             P[start : start + self.order, start : start + self.order] = np.diag(spread)
         f.P = P
         self.initialized = True
+        self.converged_gain = None
 
     def reset(self) -> None:
         """The next :meth:`step` re-initializes the filter at its measurement."""
@@ -164,15 +175,30 @@ class KinematicKalman:
 
         The first call initializes the filter at the measurement (zero velocity).
         """
+        f = self.filter
         if not self.initialized:
             self.initialize(positions)
         else:
             if period is not None:
                 self.set_period(period)
-            self.filter.predict()
-            self.filter.update(positions)
-        x = self.filter.x[:, 0]
+            if self.converged_gain is None:
+                self._full_step(positions)
+            else:  # the converged gain: F x, then the update with K
+                x = f.F @ f.x
+                x += self.converged_gain @ (positions[:, None] - x[self._position])
+                f.x = x
+        x = f.x[:, 0]
         return x[self._position], x[self._position + 1]
+
+    def _full_step(self, positions: NDArray) -> None:
+        """filterpy's predict and update; the gain is frozen once the posterior covariance
+        stopped changing (:data:`CONVERGED`)."""
+        f = self.filter
+        before = f.P
+        f.predict()
+        f.update(positions)
+        if np.all(np.abs(f.P - before) <= CONVERGED * np.abs(f.P)):  # entry by entry
+            self.converged_gain = f.K.copy()
 
     @property
     def gain(self) -> NDArray:
