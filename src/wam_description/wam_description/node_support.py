@@ -13,6 +13,7 @@ shared memory released.
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -51,6 +52,21 @@ LATCHED = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+
+# Fast DDS publishes from the publishing thread instead of handing every sample to a flow
+# controller thread (the rmw_fastrtps default, ASYNCHRONOUS): one thread wake-up less per
+# message. Measured here, the lockstep loop ran 1.45x faster and the simulator needed 40 %
+# less CPU per cycle (benchmarks/bench_system.py). Set for every node and script process
+# before rclpy starts; the environment overrides it.
+PUBLICATION_MODE = ("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+
+
+def _init_rclpy() -> None:
+    """rclpy with the ROS arguments of ``sys.argv``, no signal handlers of its own, and
+    :data:`PUBLICATION_MODE` unless the environment sets one."""
+    os.environ.setdefault(*PUBLICATION_MODE)
+    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
 
 
 def loop_received(depth: int = 1) -> QoSProfile:
@@ -108,7 +124,7 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
     (:class:`InputError` from a node's constructor) stops the process with one line on stderr
     and exit status 2; a signal ends it with status 0.
     """
-    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    _init_rclpy()
     stopped = Future()
     _stop_on_signals(stopped)
     nodes: list[Node] = []
@@ -156,7 +172,7 @@ def run_script(main: Callable[[list[str]], None]) -> None:
     ends it with status 0 and the word "interrupted" instead of a traceback; once ``main``
     has returned, further signals are ignored while rclpy shuts down.
     """
-    rclpy.init(args=sys.argv, signal_handler_options=SignalHandlerOptions.NO)
+    _init_rclpy()
     signal.signal(signal.SIGINT, _interrupt)
     signal.signal(signal.SIGTERM, _interrupt)
     try:
