@@ -5,10 +5,8 @@ wam_drivers.stg_driver_node:StgDriverNode wam_hybrid_control.controller_node:Con
 --ros-args --params-file …``. The nodes stay separate ROS nodes that talk over topics (each
 with its own name, parameters and diagnostics); sharing the process and the executor halves
 the loop's latency and CPU on this machine (``../shared/research/rclpy_1khz.md``), which is
-what lets the lockstep loop run faster than real time; the loop's messages between them skip
-DDS altogether (:mod:`wam_description.local_delivery`, like rclcpp's intra-process
-communication). Parameter files are keyed by node name, so one file may hold several nodes'
-sections.
+what lets the lockstep loop run faster than real time. Parameter files are keyed by node
+name, so one file may hold several nodes' sections.
 """
 
 from __future__ import annotations
@@ -38,8 +36,4 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", nargs="+", required=True, metavar="MODULE:CLASS")
     args = parser.parse_args(remove_ros_args(sys.argv)[1:])
-    run_node(
-        *(node_class(spec) for spec in args.nodes),
-        executor_factory=EventsExecutor,
-        local_delivery=True,
-    )
+    run_node(*(node_class(spec) for spec in args.nodes), executor_factory=EventsExecutor)

@@ -41,7 +41,7 @@ from rosidl_parser.definition import (
     NamespacedType,
 )
 
-from wam_description import local_delivery
+frombuffer = np.frombuffer
 
 # rosidl basic types with a fixed-size little-endian encoding (the CDR_LE encapsulation): the
 # numpy dtype and the struct code of each
@@ -300,19 +300,8 @@ class LayoutWriter:
 def subscribe(node: Any, layout: FixedLayout, topic: str, callback: Callable[[Any], None],
               qos: Any) -> Any:  # fmt: skip
     """A raw subscription of ``node`` to ``topic`` whose callback gets
-    :meth:`FixedLayout.read` of each message; with local delivery active
-    (:mod:`wam_description.local_delivery`) it also gets the messages of a publisher in this
-    process, and has no DDS reader once there is one. Returns the DDS subscription, if any."""
+    :meth:`FixedLayout.read` of each message."""
     read = layout.read
-
-    def deliver(data: bytes) -> None:
-        callback(read(data))
-
-    delivery, name = local_delivery.active(), node.resolve_topic_name(topic)
-    if delivery is not None and name in delivery.published:
-        delivery.add_subscriber(name, deliver)
-        return None
-    subscription = node.create_subscription(layout.msg_type, topic, deliver, qos, raw=True)
-    if delivery is not None:
-        delivery.add_subscriber(name, deliver, node, subscription)
-    return subscription
+    return node.create_subscription(
+        layout.msg_type, topic, lambda data: callback(read(data)), qos, raw=True
+    )

@@ -31,7 +31,6 @@ from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
 
-from wam_description import local_delivery as local_topics
 from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
@@ -113,14 +112,12 @@ def stop_requested() -> bool:
     return _STOP.is_set()
 
 
-def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExecutor,
-             local_delivery: bool = False) -> None:  # fmt: skip
+def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
     """``main()`` body of a node executable: init, spin until SIGINT/SIGTERM, clean shutdown.
 
     Several ``make_nodes`` share the process and one executor (as ROS 2 composition does):
-    each stays a separate node talking over topics; with ``local_delivery`` the loop's
-    messages between them skip DDS (:mod:`wam_description.local_delivery`). ROS arguments
-    (``--ros-args -r __ns:=/ns -p name:=value ...``) are taken from ``sys.argv``. A bad parameter
+    each stays a separate node talking over topics. ROS arguments (``--ros-args -r
+    __ns:=/ns -p name:=value ...``) are taken from ``sys.argv``. A bad parameter
     (:class:`InputError` from a node's constructor) stops the process with one line on stderr
     and exit status 2; a signal ends it with status 0.
     """
@@ -129,7 +126,6 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
     _stop_on_signals(stopped)
     nodes: list[Node] = []
     executor = None
-    delivery = local_topics.activate() if local_delivery else None
     try:
         try:
             for make_node in make_nodes:
@@ -138,8 +134,6 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
         executor = executor_factory()
-        if delivery is not None:
-            delivery.executor = executor
         for node in nodes:
             executor.add_node(node)
         while not stopped.done() and rclpy.ok():  # in the executor's loop, back now and then

@@ -55,7 +55,6 @@ from rclpy.node import Node
 
 from wam_description import loop_messages, names
 from wam_description.fixed_layout import subscribe
-from wam_description.local_delivery import LocalPublisher
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
@@ -220,12 +219,9 @@ class Jr3Node(Node):
         self.compensated = self.compensated_out.block("wrench.force.x", 6)
         self.contact_out = loop_messages.wrench(names.BASE_FRAME).writer()
         self.contact = self.contact_out.block("wrench.force.x", 6)
-        self.compensated_pub = LocalPublisher(
-            self, WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED
-        )
-        self.contact_pub = LocalPublisher(
-            self, WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED
-        )
+        pub = self.create_publisher
+        self.compensated_pub = pub(WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
+        self.contact_pub = pub(WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
         subscribe(
             self, loop_messages.wrench(names.SENSOR_FRAME), names.FT_RAW_TOPIC, self.on_raw,
             RECEIVED,

@@ -26,7 +26,6 @@ from sensor_msgs.msg import JointState
 
 from wam_description import loop_messages, names
 from wam_description.fixed_layout import subscribe
-from wam_description.local_delivery import LocalPublisher
 from wam_description.node_support import (
     LOOP_PUBLISHED,
     log_interfaces,
@@ -117,7 +116,7 @@ class VelocityEstimatorNode(Node):
             self, PACKAGE, NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
         )
         self.out = loop_messages.joint_states_full().writer()
-        self.pub = LocalPublisher(self, JointState, names.JOINT_STATES_ESTIMATED_TOPIC, PUBLISHED)
+        self.pub = self.create_publisher(JointState, names.JOINT_STATES_ESTIMATED_TOPIC, PUBLISHED)
         subscribe(
             self, loop_messages.joint_states(), names.JOINT_STATES_TOPIC, self.on_joint_states,
             RECEIVED,

@@ -58,7 +58,6 @@ from std_msgs.msg import Bool
 
 from wam_description import loop_messages, names
 from wam_description.fixed_layout import subscribe
-from wam_description.local_delivery import LocalPublisher
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LATCHED,
@@ -214,13 +213,13 @@ class ControllerNode(Node):
         }
         self.command = loop_messages.joint_torque_command().writer()
         self.command_sent: tuple[int, bytes] | None = None  # the last command: cycle, bytes
-        self.pub = LocalPublisher(
-            self, JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
+        self.pub = self.create_publisher(
+            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
         )
         self.reference = loop_messages.hybrid_reference().writer()
         self.reference_wrench = self.reference.block("wrench.force.x", 6)
-        self.reference_pub = LocalPublisher(
-            self, HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
+        self.reference_pub = self.create_publisher(
+            HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
         )
         subscribe(
             self, loop_messages.joint_states_full(), names.JOINT_STATES_ESTIMATED_TOPIC,
