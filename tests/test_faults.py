@@ -440,17 +440,28 @@ def test_outputs_off_abort_the_goal_and_the_arm_is_held_where_it_lies_after(loop
     assert not reply.success and "outputs are off" in reply.message, reply.message
     obs.enable()
     enabled = obs.cycle
-    # the observer's cycle may lag the loop (lockstep runs ~800 cycles/s): judge the hold
-    # from 100 cycles after the enable was seen on
-    wait_for(lambda: len([k for k in obs.reference_positions if k > enabled]) > 200, "holding")
-    after = sorted(k for k in obs.reference_positions if k > enabled)
-    # the hold target is fixed after the enable, where the arm was then, not where it stopped:
-    # at the first cycle the controller held it (it learns of the enable from the driver's
-    # outputs topic, some cycles after the observer; the arm falls meanwhile)
+
+    # The controller learns of the enable from the driver's outputs topic, some cycles after
+    # the observer (how many depends on the machine's load and on how fast the lockstep loop
+    # runs); meanwhile the arm falls and the hold follows it. From the cycle the controller
+    # held it on, the hold target is fixed: where the arm was then, not where it stopped.
+    def references_after() -> list[int]:
+        return sorted(k for k in obs.reference_positions if k > enabled)
+
+    def held_still(cycles: int = 200) -> bool:
+        after = references_after()
+        last = obs.reference_positions[after[-1]] if after else None
+        return len(after) > cycles and all(
+            np.array_equal(obs.reference_positions[k], last) for k in after[-cycles:]
+        )
+
+    wait_for(held_still, "the hold target to stand still for 200 cycles after the enable")
+    after = references_after()
     target = obs.reference_positions[after[-1]]
-    for k in after[100:]:
-        np.testing.assert_array_equal(obs.reference_positions[k], target)
     fixed = next(k for k in after if np.array_equal(obs.reference_positions[k], target))
+    for k in after:
+        if k >= fixed:  # once held, never moved again
+            np.testing.assert_array_equal(obs.reference_positions[k], target)
     lying = obs.truth[min(obs.truth, key=lambda k: abs(k - fixed))][0]
     print(f"outputs off at {stopped.round(3)} rad; held after the enable at {target.round(3)} "
           f"rad, {np.abs(target - lying).max():.2e} rad from the arm's pose at that moment, "
