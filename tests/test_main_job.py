@@ -38,9 +38,10 @@ def test_plane_task_runs_end_to_end(run_executable, tmp_path: Path, calibrated_r
     assert all(gaps == 0 for gaps in analysis["recording_gaps"].values()), analysis
     assert analysis["contact_cycles"] > 4000
     assert analysis["min_true_normal_force"] > 0.0  # the contact held at every cycle
-    assert analysis["rms_joint_error"] < 5e-3
+    assert analysis["rms_joint_error_in_contact"] < 5e-3
+    assert analysis["rms_joint_error"] < 5e-3  # all goals, the seat's pressing included
     assert analysis["rms_force_error"] < 0.1 * analysis["mean_desired_force"]
-    assert analysis["tip_height_spread"] < 1e-4
+    assert analysis["tip_height_spread"] < 1e-5  # seated: the tip never leaves the plane
     sim_timing = analysis["simulator_timing"]  # the simulator's last report in the bag
     assert sim_timing["steps"] > 1000 and sim_timing["stale_command_steps"] == 0  # lockstep
     assert 0.0 < sim_timing["latency_p50_ms"] <= sim_timing["latency_p99_ms"]

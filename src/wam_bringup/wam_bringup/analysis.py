@@ -197,6 +197,9 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
         "missed_cycles": sum(1 for k in truth_cycles if k not in commands),
         "rms_joint_error": _rms(joint_error),
         "max_joint_error": float(np.max(np.abs(joint_error))) if joint_error.size else 0.0,
+        # the contact goal's alone: free-motion goals may aim below a surface (a seat, an
+        # approach into contact), where the "error" is the pressing
+        "rms_joint_error_in_contact": _rms((s["q"] - s["q_d"])[contact]),
         "contact_cycles": int(contact.sum()),
         "rms_force_error": _rms((true_normal - desired_force)[contact]),
         "max_force_error": float(np.max(np.abs((true_normal - desired_force)[contact])))
@@ -346,7 +349,8 @@ def summary_table(summary: dict) -> str:
     rows = [
         ("scenario / law", f"{summary.get('scenario')} / {summary.get('law')}"),
         ("completed", str(summary.get("completed"))),
-        ("RMS joint error", number("rms_joint_error", 1e3) + " mrad"),
+        ("RMS joint error (all goals)", number("rms_joint_error", 1e3) + " mrad"),
+        ("RMS joint error in contact", number("rms_joint_error_in_contact", 1e3) + " mrad"),
         ("RMS normal-force error (true)", number("rms_force_error") + " N"),
         ("max normal-force error (true)", number("max_force_error") + " N"),
         ("RMS force error (measured)", number("rms_measured_force_error") + " N"),

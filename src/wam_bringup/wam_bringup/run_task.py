@@ -7,7 +7,9 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
 1. enables the driver's outputs (``wam/driver/enable``);
 2. calibrates the JR3 (``wam/ft/calibrate``) while the controller moves the arm slowly
    through the calibration poses in free motion;
-3. sets the scenario's environment in the simulator and moves the arm to the task's start;
+3. moves the arm to the task's start, sets the scenario's environment in the simulator and
+   seats the probe on the surface (a free-motion goal pressing it lightly, so the contact
+   goal starts at rest in contact);
 4. plans the joint paths with the tip on the surface (``wam/plan_trajectory``) — §4.4 plane
    (default) and Example 2.3 sphere — or solves Eq. 4.5.1 on the two walls (§4.5);
 5. executes the hybrid goal with its desired contact forces
@@ -48,7 +50,14 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 from wam_bringup import analysis, scenarios
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
-from wam_bringup.system import default_layout, layouts, node_set, processes, recorder_launch
+from wam_bringup.system import (
+    NodeLaunch,
+    default_layout,
+    layouts,
+    node_set,
+    processes,
+    recorder_launch,
+)
 from wam_bringup.task import Segment, min_jerk_segment, pose_tour
 from wam_description import names
 from wam_description.node_process import NodeProcess
@@ -217,6 +226,7 @@ class MainJob:
             "segments": {},
         }
         self.client: TaskClient | None = None
+        self.nodes: dict[str, NodeLaunch] = {}  # by executable, as started
         self.started = time.monotonic()
 
     def say(self, text: str) -> None:
@@ -239,6 +249,7 @@ class MainJob:
         recorder = self.processes[0]
         nodes = with_overrides(node_set(values, main_job=True), "sim_node", self.args.sim_param)
         nodes = with_overrides(nodes, "stg_driver_node", self.args.driver_param, "--driver-param")
+        self.nodes = {n.executable: n for n in nodes}
         launches = processes(nodes, self.args.layout)
         realtime = realtime_prefix(self.args.realtime_priority, self.say)
         self.processes += start_processes(
@@ -272,6 +283,9 @@ class MainJob:
         if not reply.success:
             raise RuntimeError(f"simulator refused the environment: {reply.message}")
         self.say(f"environment: {reply.message}")
+        if hasattr(self.scenario, "seat"):  # the contact goal starts at rest, pressing
+            hold_kp = self.nodes["controller_node"].parameter("hold_kp")
+            self.free_move("seat on the surface", self.scenario.seat(hold_kp), 0.5)
         if getattr(self.scenario, "transition", False):
             self.transition(environment)
         else:

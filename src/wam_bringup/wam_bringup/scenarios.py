@@ -117,9 +117,31 @@ class Plane:
     # waypoints relative to the start: out to the robot's left, then across to its right
     waypoints = (np.array([0.3, 0.1, 0.0, -0.2]), np.array([-0.3, 0.1, 0.0, -0.2]))
     mean_force, force_amplitude, force_frequency, ramp_time = 5.0, 2.0, 1.0, 0.5
+    seat_force = 2.0  # N: the hold before the contact goal presses the tip this hard (seat)
 
     def environment(self) -> Surfaces:
         return surfaces_of(ContactModel.PLANE, sim_scenarios.plane_under_tip(self.start))
+
+    def seat(self, hold_kp: NDArray) -> NDArray:
+        """Where the free-motion seat goal aims once the plane is there, so that the hold
+        about it (``controller_node``'s free-motion law ``τ = H K_p (q_s − q) + g`` with
+        ``K_p = hold_kp``) rests at the start pressing with ``seat_force`` ``F``: at rest on
+        the plane the surface's ``Jᵀ n F`` balances it, so
+
+            q_s = q₀ − F K_p⁻¹ H(q₀)⁻¹ J(q₀)ᵀ n,
+
+        a pose below the plane (``nᵀ J (q_s − q₀) = −F nᵀ J H⁻¹ Jᵀ n / K_p < 0``). The contact
+        goal then starts at rest on the plane at its first point, its desired force ramping
+        from ``F`` (:meth:`segment`), so the force does not step at the hand-over. Holding
+        the start pose itself leaves the tip on the surface with nothing keeping it there:
+        the hold's velocity noise bounces it at ~2 mm/s, and a contact goal starting on an
+        upward bounce lets it float ~0.1 mm before it falls back onto the plane, an impact;
+        a ramp from zero lets it float too, from rest, on whatever lifts it first."""
+        wam, q0 = shared_model(self.payload), self.start
+        normal = self.environment().normals[0]
+        J = wam.frame_jacobian(q0, names.TIP_FRAME)[:3]
+        H = wam.mass_matrix(q0)
+        return q0 - self.seat_force * np.linalg.solve(H, J.T @ normal) / np.asarray(hold_kp)
 
     def segment(self, plan: Planner, duration: float) -> Segment:
         surfaces = self.environment()
@@ -139,6 +161,7 @@ class Plane:
             self.force_amplitude,
             self.force_frequency,
             self.ramp_time,
+            self.seat_force,
         )
 
     def leave(self, q: NDArray) -> NDArray:

@@ -15,7 +15,7 @@ from typing import Any
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
-from wam_description.parameters import config_path
+from wam_description.parameters import config_path, node_defaults
 from wam_description.rejections import InputError
 
 
@@ -40,6 +40,12 @@ class NodeLaunch:
     parameter_file: Path
     overrides: dict[str, Any] = field(default_factory=dict)
     node_class: str = ""  # module:Class, for a shared process
+
+    def parameter(self, name: str) -> Any:
+        """The value ``name`` starts with: its override, else its parameter file's."""
+        if name in self.overrides:
+            return self.overrides[name]
+        return node_defaults(self.package, self.executable, self.parameter_file)[name]
 
     def ros_arguments(self) -> list[str]:
         """The command-line ROS arguments ``ros2 run`` would be given for this node."""

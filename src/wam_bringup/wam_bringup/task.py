@@ -144,11 +144,12 @@ def hold_with_wrench(name: str, q: NDArray, w0: NDArray, w1: NDArray, duration: 
     )
 
 
-def ramped(segment: Segment, duration: float) -> Segment:
-    """``segment`` with its first wrench ramped up from zero before it and its last ramped
-    down to zero after it, the arm holding still meanwhile."""
+def ramped(segment: Segment, duration: float, initial: NDArray | None = None) -> Segment:
+    """``segment`` with its first wrench ramped up from ``initial`` (default zero) before it
+    and its last ramped down to zero after it, the arm holding still meanwhile."""
     zero = np.zeros(6)
-    up = hold_with_wrench("ramp up", segment.positions[0], zero, segment.wrenches[0], duration)
+    start = zero if initial is None else np.asarray(initial, dtype=float)
+    up = hold_with_wrench("ramp up", segment.positions[0], start, segment.wrenches[0], duration)
     down = hold_with_wrench(
         "ramp down", segment.positions[-1], segment.wrenches[-1], zero, duration
     )
@@ -163,8 +164,9 @@ def planned_contact_segment(name: str, times: NDArray, q: NDArray, v: NDArray, a
 
 def plane_segments(plans: Sequence[tuple[NDArray, NDArray, NDArray, NDArray]], normal: NDArray,
                    mean_force: float, force_amplitude: float, force_frequency: float,
-                   ramp_time: float) -> Segment:  # fmt: skip
-    """The §4.4 contact goal: ramp up, the planned paths under the fluctuating force, ramp down.
+                   ramp_time: float, initial_force: float = 0.0) -> Segment:  # fmt: skip
+    """The §4.4 contact goal: ramp up (from the normal force ``initial_force`` the arm presses
+    with at its start), the planned paths under the fluctuating force, ramp down.
 
     ``plans``: (times, q, q̇, q̈) of each planned piece, in order, each starting where the
     previous ended (at rest). The fluctuation runs on the plans' joint time axis.
@@ -178,7 +180,8 @@ def plane_segments(plans: Sequence[tuple[NDArray, NDArray, NDArray, NDArray]], n
             )
         )
         elapsed += float(times[-1])
-    return ramped(concatenate("§4.4 plane task", pieces), ramp_time)
+    initial = normal_wrenches(normal, np.array([initial_force]))[0]
+    return ramped(concatenate("§4.4 plane task", pieces), ramp_time, initial)
 
 
 def walls_segment(configuration: Callable[[float, float, NDArray], NDArray], q_start: NDArray,
