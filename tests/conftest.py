@@ -172,9 +172,9 @@ def jr3_calibration() -> Callable[[Path], Path]:
 @pytest.fixture
 def calibrated_ros_home(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     """``ROS_HOME`` of this test only, holding the exact JR3 calibration (jr3_node loads
-    ``$ROS_HOME/wam_drivers/jr3_calibration.yaml``): a run with ``--calibration skip``
+    ``$ROS_HOME/wam_drivers/jr3_calibration_pawn.yaml``): a run with ``--calibration skip``
     compensates exactly and never reads what another run left in ~/.ros."""
     home = tmp_path / "ros_home"
     monkeypatch.setenv("ROS_HOME", str(home))
-    write_jr3_calibration(home / "wam_drivers" / "jr3_calibration.yaml")
+    write_jr3_calibration(home / "wam_drivers" / "jr3_calibration_pawn.yaml")
     return home

@@ -265,3 +265,25 @@ def test_a_malformed_calibration_file_stops_the_node_with_one_line(start_node, t
     last = node.output().strip().splitlines()[-1]
     assert last.startswith(f"error: calibration file {path}: mass_com"), last
     assert "Traceback" not in node.output()
+
+
+def wait_for_log(node, text: str, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while node.alive() and text not in node.output() and time.monotonic() < end:
+        time.sleep(0.1)
+    assert node.alive() and text in node.output(), node.output()
+
+
+def test_the_default_calibration_file_is_the_payloads_own(
+    start_node, tmp_path, monkeypatch, jr3_calibration
+):
+    """$ROS_HOME keeps one calibration per probe: one taken with the dumbbell (§4.5) neither
+    stops the node starting with the pawn nor is used for it."""
+    home = tmp_path / "ros_home"
+    monkeypatch.setenv("ROS_HOME", str(home))
+    dumbbell = jr3_calibration(home / "wam_drivers" / "jr3_calibration_dumbbell.yaml")
+    dumbbell.write_text(dumbbell.read_text().replace("payload: pawn", "payload: dumbbell"))
+    pawn = home / "wam_drivers" / "jr3_calibration_pawn.yaml"
+    wait_for_log(start_node("wam_drivers", "jr3_node"), f"no calibration file {pawn}")
+    node = start_node("wam_drivers", "jr3_node", "--ros-args", "-p", "payload:=dumbbell")
+    wait_for_log(node, f"payload calibration from {dumbbell}: m = 0.2000 kg")

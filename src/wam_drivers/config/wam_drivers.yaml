@@ -67,7 +67,7 @@ jr3_node:
     # Probe on the sensor: pawn or dumbbell (must match sim_node's payload).
     payload: pawn
     # Calibration file loaded at start and written by wam/ft/calibrate; empty:
-    # $ROS_HOME/wam_drivers/jr3_calibration.yaml (ROS_HOME defaults to ~/.ros).
+    # $ROS_HOME/wam_drivers/jr3_calibration_<payload>.yaml (ROS_HOME defaults to ~/.ros).
     calibration_file: ""
     # Without a calibration file: the thesis' payload (Eqs. C.3.2-C.3.5) and zero bias.
     default_mass: 0.2

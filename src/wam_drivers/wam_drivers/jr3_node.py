@@ -89,7 +89,7 @@ PARAMETERS = {
     ),
     "calibration_file": Spec(
         "YAML file of the payload/bias calibration, loaded at start and written by "
-        "wam/ft/calibrate; empty: $ROS_HOME/wam_drivers/jr3_calibration.yaml.",
+        "wam/ft/calibrate; empty: $ROS_HOME/wam_drivers/jr3_calibration_<payload>.yaml.",
         read_only=True,
     ),
     "default_mass": Spec(
@@ -140,9 +140,11 @@ PARAMETERS = {
 }
 
 
-def default_calibration_path() -> Path:
+def default_calibration_path(payload: str) -> Path:
+    """``$ROS_HOME/wam_drivers/jr3_calibration_<payload>.yaml``: one file per probe, so a
+    calibration with one payload never stops the node starting with the other."""
     home = os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
-    return Path(home) / "wam_drivers" / "jr3_calibration.yaml"
+    return Path(home) / "wam_drivers" / f"jr3_calibration_{payload}.yaml"
 
 
 def _set_wrench(wrench: Wrench, values: np.ndarray) -> None:
@@ -198,7 +200,9 @@ class Jr3Node(Node):
 
     def _load_calibration(self) -> None:
         payload = self.params["payload"]
-        self.calibration_path = Path(self.params["calibration_file"] or default_calibration_path())
+        self.calibration_path = Path(
+            self.params["calibration_file"] or default_calibration_path(payload)
+        )
         if self.calibration_path.exists():
             calibration = calibration_file.load(self.calibration_path, payload)  # InputError
             self.get_logger().info(
