@@ -1,8 +1,8 @@
-"""The main job's scenarios without ROS: the plane task's seat and its hand-over force.
+"""The main job's scenarios without ROS: the contact tasks' seat and their hand-over force.
 
-The seat (``Plane.seat``) is checked on the simulator's core with the controller's own hold
-law and gains: held about the seat pose, the arm rests at the task's start pressing the
-plane with ``seat_force``, and the contact goal's desired force starts from that force.
+The seat (``scenarios.seat_pose``) is checked on the simulator's core with the controller's
+own hold law and gains: held about the seat pose, the arm rests at the task's start pressing
+the surfaces with ``seat_force``, and the contact goal's desired force starts from there.
 """
 
 import numpy as np
@@ -14,43 +14,64 @@ from wam_description.model import shared_model
 from wam_description.parameters import node_defaults
 from wam_hybrid_control.hybrid_law import Gains, JointSpaceHybridLaw, Reference
 from wam_hybrid_control.lockstep import run
-from wam_sim.scenarios import plane_under_tip
+from wam_sim.scenarios import plane_under_tip, sphere_centres, walls_at_spheres
 from wam_sim.simulator import Simulator, SimulatorConfig
 
 CONTROLLER = node_defaults("wam_hybrid_control", "controller_node")
-PLANES = ["plane", "plane_stretched"]
+SEATED = ["plane", "plane_stretched", "walls"]
+SIM_ENVIRONMENTS = {"plane": plane_under_tip, "plane_stretched": plane_under_tip,
+                    "walls": walls_at_spheres}  # fmt: skip
 
 
-def hold_law() -> JointSpaceHybridLaw:
+def hold_law(payload: str) -> JointSpaceHybridLaw:
     """``controller_node``'s hold: the free-motion law with ``hold_kp``, ``hold_kv``."""
     kp, kv = np.array(CONTROLLER["hold_kp"]), np.array(CONTROLLER["hold_kv"])
     zeros = np.zeros(4)
-    wam = shared_model("pawn")
+    wam = shared_model(payload)
     return JointSpaceHybridLaw(wam, Gains(kp, kv, zeros, zeros), CONTROLLER["torque_limit"])
 
 
-@pytest.mark.parametrize("name", PLANES)
-def test_the_seat_pose_is_below_the_plane(name):
+def contact_points(payload: str, q: np.ndarray) -> np.ndarray:
+    """The points that touch the surfaces: the pawn's tip, or the dumbbell's sphere centres."""
+    if payload == "dumbbell":
+        return sphere_centres(q)
+    return shared_model(payload).frame_position(q)[None]
+
+
+@pytest.mark.parametrize("name", SEATED)
+def test_the_seat_pose_is_beyond_the_surfaces(name):
     scenario = SCENARIOS[name]
-    wam = shared_model(scenario.payload)
     q_seat = scenario.seat(CONTROLLER["hold_kp"])
-    normal = scenario.environment().normals[0]
-    depth = normal @ (wam.frame_position(scenario.start) - wam.frame_position(q_seat))
-    assert depth > 1e-3  # m: a real press, not a hover
+    push = contact_points(scenario.payload, scenario.start) - contact_points(
+        scenario.payload, q_seat
+    )
+    depths = np.einsum("ij,ij->i", scenario.environment().normals, push)
+    assert np.all(depths > 1e-3), depths  # m: each contact pressed, none hovering
 
 
-@pytest.mark.parametrize("name", PLANES)
+@pytest.mark.parametrize("name", SEATED)
 def test_the_hold_about_the_seat_rests_at_the_start_pressing_with_the_seat_force(name):
     scenario = SCENARIOS[name]
     sim = Simulator(SimulatorConfig(payload=scenario.payload))
-    sim.set_environment(plane_under_tip(scenario.start))
+    sim.set_environment(SIM_ENVIRONMENTS[name](scenario.start))
     sim.reset(scenario.start, np.zeros(4))
     q_seat = scenario.seat(CONTROLLER["hold_kp"])
     zero = np.zeros(4)
-    record = run(sim, hold_law(), lambda t: Reference(q_seat, zero, zero, np.zeros(6)), 1000)
-    np.testing.assert_allclose(record.forces[:, 0], scenario.seat_force, rtol=1e-3)
+    law = hold_law(scenario.payload)
+    record = run(sim, law, lambda t: Reference(q_seat, zero, zero, np.zeros(6)), 1000)
+    np.testing.assert_allclose(record.forces, scenario.seat_force, rtol=1e-3)
     assert np.abs(record.q - scenario.start).max() < 1e-5  # rad: it stays at the start
     assert np.abs(record.v).max() < 1e-4
+
+
+def test_the_walls_goal_ramps_up_from_the_seat_forces():
+    scenario = SCENARIOS["walls"]
+    segment = scenario.segment(None, 1.0)  # solved on the walls: no planner
+    normals = scenario.environment().normals
+    np.testing.assert_allclose(
+        segment.wrenches[0][:3], scenario.seat_force * normals.sum(axis=0), atol=1e-12
+    )
+    assert np.abs(np.diff(segment.wrenches, axis=0)).max() < 0.05  # N, N·m per cycle
 
 
 def test_the_plane_goal_ramps_up_from_the_seat_force():

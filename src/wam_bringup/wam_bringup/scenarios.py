@@ -16,7 +16,7 @@ definition of the thesis' set-ups.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from wam_bringup.task import (
     Segment,
     concatenate,
+    contact_wrench,
     hold_with_wrench,
     min_jerk_segment,
     normal_wrenches,
@@ -111,37 +112,47 @@ def lift(payload: str, q: NDArray, normal: NDArray, height: float = LIFT) -> NDA
     return q
 
 
+def seat_pose(payload: str, q0: NDArray, frames: Sequence[str], normals: NDArray,
+              forces: Sequence[float], hold_kp: NDArray) -> NDArray:  # fmt: skip
+    """Where a free-motion *seat* goal aims once the surfaces are there, so that the hold
+    about it (``controller_node``'s free-motion law ``τ = H K_p (q_s − q) + g`` with
+    ``K_p = hold_kp``) rests at ``q0`` pressing the contact frames on their surfaces with the
+    normal forces ``Fᵢ``: at rest the surfaces' ``Σ Jᵢᵀ nᵢ Fᵢ`` balances it, so
+
+        q_s = q₀ − K_p⁻¹ H(q₀)⁻¹ Σᵢ Jᵢ(q₀)ᵀ nᵢ Fᵢ,
+
+    a pose beyond the surfaces (``Σ nᵢᵀ Jᵢ (q_s − q₀) Fᵢ = −uᵀ H⁻¹ u / K_p < 0`` with
+    ``u = Σ Jᵢᵀ nᵢ Fᵢ``). The contact goal then starts at rest in contact at its first point,
+    its desired forces ramping from the ``Fᵢ``, so they do not step at the hand-over.
+    Holding ``q0`` itself leaves the probe touching the surfaces with nothing keeping it
+    there: the hold's velocity noise bounces it at ~2 mm/s, and a contact goal whose force
+    ramp starts at zero lets it float ~0.1 mm before it falls back, an impact.
+    """
+    wam = shared_model(payload)
+    push = sum(
+        force * wam.frame_jacobian(q0, frame)[:3].T @ normal
+        for frame, normal, force in zip(frames, normals, forces, strict=True)
+    )
+    return q0 - np.linalg.solve(wam.mass_matrix(q0), push) / np.asarray(hold_kp)
+
+
 class Plane:
     payload, contacts = "pawn", 1
     start = sim_scenarios.Q_PLANE
     # waypoints relative to the start: out to the robot's left, then across to its right
     waypoints = (np.array([0.3, 0.1, 0.0, -0.2]), np.array([-0.3, 0.1, 0.0, -0.2]))
     mean_force, force_amplitude, force_frequency, ramp_time = 5.0, 2.0, 1.0, 0.5
-    seat_force = 2.0  # N: the hold before the contact goal presses the tip this hard (seat)
+    seat_force = 2.0  # N: the hold before the contact goal presses the tip this hard
 
     def environment(self) -> Surfaces:
         return surfaces_of(ContactModel.PLANE, sim_scenarios.plane_under_tip(self.start))
 
     def seat(self, hold_kp: NDArray) -> NDArray:
-        """Where the free-motion seat goal aims once the plane is there, so that the hold
-        about it (``controller_node``'s free-motion law ``τ = H K_p (q_s − q) + g`` with
-        ``K_p = hold_kp``) rests at the start pressing with ``seat_force`` ``F``: at rest on
-        the plane the surface's ``Jᵀ n F`` balances it, so
-
-            q_s = q₀ − F K_p⁻¹ H(q₀)⁻¹ J(q₀)ᵀ n,
-
-        a pose below the plane (``nᵀ J (q_s − q₀) = −F nᵀ J H⁻¹ Jᵀ n / K_p < 0``). The contact
-        goal then starts at rest on the plane at its first point, its desired force ramping
-        from ``F`` (:meth:`segment`), so the force does not step at the hand-over. Holding
-        the start pose itself leaves the tip on the surface with nothing keeping it there:
-        the hold's velocity noise bounces it at ~2 mm/s, and a contact goal starting on an
-        upward bounce lets it float ~0.1 mm before it falls back onto the plane, an impact;
-        a ramp from zero lets it float too, from rest, on whatever lifts it first."""
-        wam, q0 = shared_model(self.payload), self.start
-        normal = self.environment().normals[0]
-        J = wam.frame_jacobian(q0, names.TIP_FRAME)[:3]
-        H = wam.mass_matrix(q0)
-        return q0 - self.seat_force * np.linalg.solve(H, J.T @ normal) / np.asarray(hold_kp)
+        """The seat pose (:func:`seat_pose`) pressing the tip on the plane with
+        ``seat_force``."""
+        normals = self.environment().normals
+        return seat_pose(self.payload, self.start, (names.TIP_FRAME,), normals,
+                         [self.seat_force], hold_kp)  # fmt: skip
 
     def segment(self, plan: Planner, duration: float) -> Segment:
         surfaces = self.environment()
@@ -194,6 +205,7 @@ class Walls:
     start = sim_scenarios.Q_WALLS
     z_magnitude, theta_magnitude, motion_frequency = 0.02, 0.05, 1.0
     f1, f2 = (8.0, 3.0, 0.8), 6.0
+    seat_force = 2.0  # N on each wall: the hold before the contact goal presses this hard
 
     @property
     def coupling_frequencies(self) -> tuple[float, float]:
@@ -219,7 +231,16 @@ class Walls:
             self.f1,
             self.f2,
         )
-        return ramped(motion, 0.5)
+        seated = contact_wrench(sim_scenarios.sphere_centres(self.start), normals,
+                                [self.seat_force] * 2)  # fmt: skip
+        return ramped(motion, 0.5, seated)
+
+    def seat(self, hold_kp: NDArray) -> NDArray:
+        """The seat pose (:func:`seat_pose`) pressing both spheres on their walls with
+        ``seat_force``."""
+        normals = self.environment().normals
+        return seat_pose(self.payload, self.start, names.DUMBBELL_SPHERE_FRAMES, normals,
+                         [self.seat_force] * 2, hold_kp)  # fmt: skip
 
     def leave(self, q: NDArray) -> NDArray:
         normals = self.environment().normals

@@ -205,12 +205,15 @@ def walls_segment(configuration: Callable[[float, float, NDArray], NDArray], q_s
     v = (path[2:] - path[:-2]) / (2.0 * PERIOD)
     a = (path[2:] - 2.0 * path[1:-1] + path[:-2]) / PERIOD**2
     forces = np.column_stack([fluctuating_force(*f1)(t), np.full(len(t), f2)])
-    wrenches = np.zeros((len(t), 6))
-    for k in range(len(t)):
-        points = centres(q[k])
-        tip = points.mean(axis=0)
-        for i in range(2):
-            force = forces[k, i] * normals[i]
-            wrenches[k, :3] += force
-            wrenches[k, 3:] += np.cross(points[i] - tip, force)
+    wrenches = np.array([contact_wrench(centres(q[k]), normals, forces[k]) for k in range(len(t))])
     return Segment("§4.5 dual-wall task", t, q, v, a, wrenches)
+
+
+def contact_wrench(points: NDArray, normals: NDArray, forces: NDArray) -> NDArray:
+    """``[Σ fᵢ nᵢ; Σ (cᵢ − c̄) × fᵢ nᵢ]``: normal forces ``fᵢ`` at the points ``cᵢ`` as one
+    wrench with its moment about their mean ``c̄`` (the dumbbell's rod centre, its tip
+    frame)."""
+    points, normals = np.atleast_2d(points), np.atleast_2d(normals)
+    force = np.asarray(forces, dtype=float)[:, None] * normals
+    moment = np.cross(points - points.mean(axis=0), force)
+    return np.concatenate([force.sum(axis=0), moment.sum(axis=0)])
