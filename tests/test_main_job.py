@@ -46,6 +46,8 @@ def test_plane_task_runs_end_to_end(run_executable, tmp_path: Path, calibrated_r
     assert sim_timing["steps"] > 1000 and sim_timing["stale_command_steps"] == 0  # lockstep
     assert 0.0 < sim_timing["latency_p50_ms"] <= sim_timing["latency_p99_ms"]
     assert "stale-command steps (sim)" in result.stdout
+    home = calibrated_ros_home / "wam_drivers" / "jr3_calibration_pawn.yaml"
+    assert f"JR3 calibration skipped: payload calibration from {home}" in result.stdout
     for figure in ("joints", "contact_force", "tip_path", "velocity_estimate"):
         assert (run_dir / f"{figure}.png").stat().st_size > 10_000
     assert "RMS joint error" in result.stdout and "real-time factor" in result.stdout

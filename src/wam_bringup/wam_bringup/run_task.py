@@ -68,6 +68,7 @@ from wam_description.node_support import (
     run_script,
     seconds,
 )
+from wam_drivers.jr3_node import CALIBRATION_LOADED, NO_CALIBRATION
 from wam_drivers.poses import CALIBRATION_POSES
 from wam_interfaces.action import ExecuteHybridTrajectory
 from wam_interfaces.msg import ContactModel
@@ -275,6 +276,8 @@ class MainJob:
                     DISTURBANCES[self.args.disturbances])  # fmt: skip
         if self.args.calibration == "run":
             self.calibrate()
+        else:
+            self.say(f"JR3 calibration skipped: {self.jr3_calibration_note()}")
         environment = self.scenario.environment()
         start = self.scenario.start
         self.free_move("approach", start, 2.0)
@@ -335,6 +338,14 @@ class MainJob:
             "message": reply.message,
         }  # fmt: skip
         self.say(f"calibration: {reply.message}")
+
+    def jr3_calibration_note(self) -> str:
+        """What ``jr3_node`` logged at start about its calibration (file loaded, or none)."""
+        for process in self.processes:
+            for line in process.output().splitlines():
+                if CALIBRATION_LOADED in line or NO_CALIBRATION in line:
+                    return line.split("]: ", 1)[-1]
+        return "jr3_node did not log its calibration"
 
     def free_move(self, name: str, target: np.ndarray, duration: float) -> None:
         q = self.client.wait_for_state(5.0)

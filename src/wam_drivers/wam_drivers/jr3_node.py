@@ -82,6 +82,9 @@ PACKAGE = "wam_drivers"
 PUBLISHED = LOOP_PUBLISHED
 RECEIVED = loop_received(10)
 EXCITATION_CHECK_EVERY = 100  # samples between excitation checks once min_samples are in
+# how the start-up log says which calibration is in use (the main job reports it)
+CALIBRATION_LOADED = "payload calibration from"
+NO_CALIBRATION = "no calibration file"
 STOP_POLL = 0.1  # s: how often a waiting calibration checks for a stop request
 PARAMETERS = {
     "payload": Spec(
@@ -206,14 +209,14 @@ class Jr3Node(Node):
         if self.calibration_path.exists():
             calibration = calibration_file.load(self.calibration_path, payload)  # InputError
             self.get_logger().info(
-                f"payload calibration from {self.calibration_path}: m = {calibration.mass:.4f} "
+                f"{CALIBRATION_LOADED} {self.calibration_path}: m = {calibration.mass:.4f} "
                 f"kg, m·CoM = {np.round(calibration.mass_com, 6).tolist()} kg·m, "
                 f"bias = {np.round(calibration.bias, 4).tolist()}"
             )
         else:
             calibration = self.defaults
             self.get_logger().warning(
-                f"no calibration file {self.calibration_path}: using the default payload and "
+                f"{NO_CALIBRATION} {self.calibration_path}: using the default payload and "
                 "bias parameters (the bias is not compensated); call wam/ft/calibrate"
             )
         self.compensator = ForceCompensator(shared_model(payload), calibration, gravity())
