@@ -209,7 +209,9 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
         "min_true_normal_force": float(np.min(true_normal[pressing])) if pressing.any() else 0.0,
         "rms_measured_force_error": _rms((measured_normal - desired_force)[contact]),
         "rms_velocity_estimate_error": _rms(np.nan_to_num(s["v_est"] - s["v"])[active]),
-        "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) else 0.0,
+        # the plane's constraint (one contact): the dual-wall task moves its tip in z
+        "tip_height_spread": float(np.ptp(tip[:, 2])) if len(tip) and contacts == 1
+        else float("nan"),
         "simulator_timing": run.sim_timing,
     }  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -355,7 +357,7 @@ def summary_table(summary: dict) -> str:
         ("max normal-force error (true)", number("max_force_error") + " N"),
         ("RMS force error (measured)", number("rms_measured_force_error") + " N"),
         ("mean desired force", number("mean_desired_force", fmt=".2f") + " N"),
-        ("tip height spread in contact", number("tip_height_spread", fmt=".2e") + " m"),
+        ("tip height spread in contact (plane)", number("tip_height_spread", fmt=".2e") + " m"),
         ("RMS velocity-estimate error", number("rms_velocity_estimate_error", fmt=".4f") + " r/s"),
         ("real-time factor", number("real_time_factor", fmt=".2f")),
         ("missed cycles", f"{a.get('missed_cycles', 'n/a')} of {a.get('cycles', 'n/a')}"),
