@@ -121,9 +121,11 @@ def seat_pose(payload: str, q0: NDArray, frames: Sequence[str], normals: NDArray
 
         q_s = q₀ − K_p⁻¹ H(q₀)⁻¹ Σᵢ Jᵢ(q₀)ᵀ nᵢ Fᵢ,
 
-    a pose beyond the surfaces (``Σ nᵢᵀ Jᵢ (q_s − q₀) Fᵢ = −uᵀ H⁻¹ u / K_p < 0`` with
-    ``u = Σ Jᵢᵀ nᵢ Fᵢ``). The contact goal then starts at rest in contact at its first point,
-    its desired forces ramping from the ``Fᵢ``, so they do not step at the hand-over.
+    a pose beyond the surfaces: ``Σ Fᵢ nᵢᵀ Jᵢ (q_s − q₀) = −uᵀ K_p⁻¹ H⁻¹ u`` with
+    ``u = Σ Jᵢᵀ nᵢ Fᵢ``, negative for a uniform ``K_p`` (the default; the tests check each
+    contact's depth for the scenarios). The contact goal then starts at rest in contact at
+    its first point, its desired forces ramping from the ``Fᵢ``, so they do not step at the
+    hand-over.
     Holding ``q0`` itself leaves the probe touching the surfaces with nothing keeping it
     there: the hold's velocity noise bounces it at ~2 mm/s, and a contact goal whose force
     ramp starts at zero lets it float ~0.1 mm before it falls back, an impact.
