@@ -146,20 +146,18 @@ def parameters(service_caller: Callable[..., Any]) -> ParameterClient:
 
 
 def write_jr3_calibration(path: Path) -> Path:
-    """A JR3 calibration file with the simulator's own payload and bias (its defaults in
-    config/wam_sim.yaml and payloads.yaml), so compensation is exact without a calibration
-    run and no test reads a file another run left in ~/.ros."""
-    import yaml
-
+    """A JR3 calibration file with the simulator's own pawn and bias (its defaults in
+    config/wam_sim.yaml and payloads.yaml: ``wam_sim.sensors.exact_calibration``), so
+    compensation is exact without a calibration run and no test reads a file another run
+    left in ~/.ros."""
     from wam_description.parameters import node_defaults
+    from wam_drivers import calibration_file
+    from wam_drivers.gravity_compensation import PayloadCalibration
+    from wam_sim.sensors import exact_calibration
 
     bias = node_defaults("wam_sim", "sim_node")["sensor_bias"]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(
-        yaml.safe_dump(
-            {"mass": 0.2, "mass_com": [0.0, 0.0, 0.00405], "bias": bias, "payload": "pawn"}
-        )
-    )
+    calibration = PayloadCalibration(*exact_calibration("pawn", bias))
+    calibration_file.write(path, calibration, "pawn", {"source": "tests/conftest.py"})
     return path
 
 

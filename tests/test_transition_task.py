@@ -1,4 +1,5 @@
-"""run_task's free-motion → contact → free-motion transition over DDS (lockstep, short).
+"""run_task's free-motion → contact → free-motion transition over DDS (lockstep, short),
+with the exact JR3 calibration (``--calibration exact``).
 
 The approach ends in a plastic impact on the rigid plane at about 1 cm/s, so the impulse is
 that of the probe's effective mass at that speed and the contact forces stay bounded: the
@@ -15,11 +16,13 @@ from wam_bringup.scenarios import SCENARIOS
 
 def test_transition_keeps_force_bounded(run_executable, tmp_path: Path, calibrated_ros_home):
     result = run_executable(
-        "wam_bringup", "run_task", "--scenario", "transition", "--calibration", "skip",
+        "wam_bringup", "run_task", "--scenario", "transition", "--calibration", "exact",
         "--disturbances", "none", "--output-dir", str(tmp_path), timeout=1200,
     )  # fmt: skip
     assert result.returncode == 0, result.stdout[-4000:] + result.stderr[-4000:]
     (run_dir,) = tmp_path.glob("task-transition-*")
+    exact = run_dir / "jr3_calibration_pawn_exact.yaml"  # the simulator's probe and bias
+    assert f"payload calibration from {exact}: m = 0.2000 kg" in result.stdout, result.stdout
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["completed"], summary
     for name in ("approach", "approach to contact", "force regulation", "leave contact"):

@@ -40,8 +40,8 @@ RUN_TASK_STOP_TIMEOUT = 60.0  # s for an interrupted run_task to stop its nodes
 LAWS = ("joint_space", "fisher", "operational_space")
 POSES = ("plane", "plane_stretched")
 # The plant differs from the controllers' model: heavier links (+10 … +20 %), larger rotational
-# inertias (+20 %), lighter drive-train armature (−20 %); the probe is exact (the JR3 node's
-# calibration is kept, --calibration skip).
+# inertias (+20 %), lighter drive-train armature (−20 %); the probe is exact (the JR3 node
+# gets the simulator's own probe and bias, --calibration exact).
 MISMATCH = {
     "none": {},
     "thesis": {
@@ -69,7 +69,7 @@ def run_once(pose: str, law: str, args: argparse.Namespace, ros_args: list[str])
     out = args.output_dir / "runs" / f"{pose}-{law}"
     command = [
         "--scenario", pose, "--law", law, "--disturbances", args.disturbances,
-        "--calibration", "skip", "--duration", str(args.duration), "--output-dir", str(out),
+        "--calibration", "exact", "--duration", str(args.duration), "--output-dir", str(out),
         *(f"--sim-param={name}:={value}" for name, value in MISMATCH[args.mismatch].items()),
         *ros_args,
     ]  # fmt: skip

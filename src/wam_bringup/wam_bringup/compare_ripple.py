@@ -11,7 +11,7 @@ the simulator's ripple off, the floor compensation could reach) and saves ``comp
 ``tracking.png`` (errors over time) and, for the tables, ``tables.png`` (the identified ripple
 per motor, like Fig. C.1b) and ``convergence.png`` (the iterative residuals, like Fig. C.2b).
 With ``--task`` it also runs the §4.4 task (``run_task --scenario plane --disturbances all
---calibration skip``, the driver's ``ripple_table_file`` set through ``--driver-param``) per
+--calibration exact``, the driver's ``ripple_table_file`` set through ``--driver-param``) per
 configuration and tabulates its RMS joint and force errors (``task.md``).
 
 Usage: ``compare_ripple [--tables LABEL=FILE ...] [--duration S] [--frequency HZ]``
@@ -158,7 +158,7 @@ def run_task(label: str, table: str, args, ros_args: list[str]) -> dict:
     """The §4.4 task (one ``run_task`` process) with the driver's table; its numbers."""
     out = args.output_dir / "task" / label.replace(" ", "_")
     command = [
-        "--scenario", "plane", "--disturbances", "all", "--calibration", "skip",
+        "--scenario", "plane", "--disturbances", "all", "--calibration", "exact",
         "--duration", str(args.task_duration), "--output-dir", str(out),
         *([f"--driver-param=ripple_table_file:={table}"] if table else []), *ros_args,
     ]  # fmt: skip

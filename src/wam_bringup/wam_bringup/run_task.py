@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 import rclpy
+import yaml
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point, Vector3, Wrench
 from rclpy.action import ActionClient
@@ -68,6 +69,8 @@ from wam_description.node_support import (
     run_script,
     seconds,
 )
+from wam_drivers import calibration_file
+from wam_drivers.gravity_compensation import PayloadCalibration
 from wam_drivers.jr3_node import CALIBRATION_LOADED, NO_CALIBRATION
 from wam_drivers.poses import CALIBRATION_POSES
 from wam_interfaces.action import ExecuteHybridTrajectory
@@ -78,11 +81,14 @@ from wam_interfaces.srv import (
     SetDisturbances,
     SetEnvironment,
 )
+from wam_sim.sensors import exact_calibration
 
 STARTUP_TIMEOUT = 60.0  # s for every node to come up
 CALL_TIMEOUT = 60.0  # s per service call (planning included)
 IDEMPOTENT_ATTEMPTS = 3  # tries of a call that may be repeated (see call_service)
 MIN_REAL_TIME_FACTOR = 0.02  # wall-clock limits of robot-time work assume at least this speed
+# --calibration other than "run": how the step is announced
+CALIBRATION_CHOICES = {"skip": "skipped", "exact": "exact (the simulator's probe and bias)"}
 DISTURBANCES = {
     "none": SetDisturbances.Request(),
     # §4.4: white-noise joint torques; plus the sensor noise a real JR3 has
@@ -250,6 +256,10 @@ class MainJob:
         recorder = self.processes[0]
         nodes = with_overrides(node_set(values, main_job=True), "sim_node", self.args.sim_param)
         nodes = with_overrides(nodes, "stg_driver_node", self.args.driver_param, "--driver-param")
+        if self.args.calibration == "exact":
+            sim = next(n for n in nodes if n.executable == "sim_node")
+            path = self.write_exact_calibration(sim)
+            nodes = with_overrides(nodes, "jr3_node", [f"calibration_file:={path}"])
         self.nodes = {n.executable: n for n in nodes}
         launches = processes(nodes, self.args.layout)
         realtime = realtime_prefix(self.args.realtime_priority, self.say)
@@ -277,7 +287,8 @@ class MainJob:
         if self.args.calibration == "run":
             self.calibrate()
         else:
-            self.say(f"JR3 calibration skipped: {self.jr3_calibration_note()}")
+            label = CALIBRATION_CHOICES[self.args.calibration]
+            self.say(f"JR3 calibration {label}: {self.jr3_calibration_note()}")
         environment = self.scenario.environment()
         start = self.scenario.start
         self.free_move("approach", start, 2.0)
@@ -338,6 +349,20 @@ class MainJob:
             "message": reply.message,
         }  # fmt: skip
         self.say(f"calibration: {reply.message}")
+
+    def write_exact_calibration(self, sim: NodeLaunch) -> Path:
+        """The JR3 calibration a perfect calibration run would find, the simulator's own
+        probe and sensor bias (:func:`wam_sim.sensors.exact_calibration`), written to the run
+        folder for ``--calibration exact``: runs whose numbers must not depend on a
+        calibration (``compare_laws``)."""
+        bias = sim.parameter("sensor_bias")  # a --sim-param override is a string
+        bias = yaml.safe_load(bias) if isinstance(bias, str) else bias
+        payload = self.scenario.payload
+        mass, mass_com, bias = exact_calibration(payload, bias)
+        path = self.run_dir / f"jr3_calibration_{payload}_exact.yaml"
+        source = {"source": "sim_node's probe and sensor_bias (run_task --calibration exact)"}
+        calibration_file.write(path, PayloadCalibration(mass, mass_com, bias), payload, source)
+        return path
 
     def jr3_calibration_note(self) -> str:
         """What ``jr3_node`` logged at start about its calibration (file loaded, or none)."""
@@ -440,8 +465,9 @@ def run(argv: list[str]) -> None:
                         choices=("joint_space", "fisher", "operational_space"))  # fmt: skip
     parser.add_argument("--timing-mode", default="lockstep", choices=("lockstep", "real_time"))
     parser.add_argument("--disturbances", default="thesis", choices=sorted(DISTURBANCES))
-    parser.add_argument("--calibration", default="run", choices=("run", "skip"),
-                        help="skip: keep the JR3 node's calibration (quick runs)")  # fmt: skip
+    parser.add_argument("--calibration", default="run", choices=("run", *CALIBRATION_CHOICES),
+                        help="skip: keep the JR3 node's calibration (quick runs); exact: the "
+                             "simulator's own probe and bias (comparisons)")  # fmt: skip
     parser.add_argument("--layout", default=default_layout(), choices=sorted(layouts()),
                         help="process layout of config/system.yaml")  # fmt: skip
     parser.add_argument("--realtime-priority", type=int, default=0, metavar="N",

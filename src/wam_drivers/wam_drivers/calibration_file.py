@@ -32,15 +32,23 @@ from wam_drivers.gravity_compensation import PayloadCalibration
 
 def save(path: Path, result: CalibrationResult, payload: str) -> None:
     """Write ``result`` to ``path`` atomically (a temporary file renamed over it)."""
-    c = result.calibration
+    provenance = {
+        "samples": result.samples,
+        "residual_rms": result.residual_rms.tolist(),
+        "condition_number": float(result.condition_number),
+    }
+    write(path, result.calibration, payload, provenance)
+
+
+def write(path: Path, c: PayloadCalibration, payload: str, provenance: dict[str, Any]) -> None:
+    """Write the calibration ``c`` of ``payload`` with its ``provenance`` fields to ``path``
+    atomically (a temporary file renamed over it)."""
     document: dict[str, Any] = {
         "mass": c.mass,
         "mass_com": c.mass_com.tolist(),
         "bias": c.bias.tolist(),
         "payload": payload,
-        "samples": result.samples,
-        "residual_rms": result.residual_rms.tolist(),
-        "condition_number": float(result.condition_number),
+        **provenance,
         "saved": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
     }
     path.parent.mkdir(parents=True, exist_ok=True)

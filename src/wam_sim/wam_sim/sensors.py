@@ -42,6 +42,13 @@ def probe_inertia(payload: str) -> pin.Inertia:
     return pin.Inertia(mass, com, inertia)
 
 
+def exact_calibration(payload: str, bias) -> tuple[float, np.ndarray, np.ndarray]:
+    """``(m, m·CoM, bias)`` a perfect JR3 calibration (Eqs. C.3.2–C.3.5) finds for the
+    simulated sensor: the probe of :func:`probe_inertia` and the sensor's ``bias``."""
+    inertia = probe_inertia(payload)
+    return inertia.mass, inertia.mass * np.array(inertia.lever), np.asarray(bias, dtype=float)
+
+
 class ForceSensor:
     """The JR3 6-axis sensor between link 4 and the probe: raw wrench ``[f; τ]`` in its frame."""
 
