@@ -42,7 +42,7 @@ def probe_inertia(payload: str) -> pin.Inertia:
     return pin.Inertia(mass, com, inertia)
 
 
-def exact_calibration(payload: str, bias) -> tuple[float, np.ndarray, np.ndarray]:
+def exact_calibration(payload: str, bias: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
     """``(m, m·CoM, bias)`` a perfect JR3 calibration (Eqs. C.3.2–C.3.5) finds for the
     simulated sensor: the probe of :func:`probe_inertia` and the sensor's ``bias``."""
     inertia = probe_inertia(payload)
