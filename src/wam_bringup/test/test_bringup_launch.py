@@ -16,6 +16,7 @@ import pytest
 
 from wam_bringup.launcher import realtime_prefix
 from wam_bringup.system import arguments, loop_nodes, node_set, processes
+from wam_description.parameters import node_defaults
 from wam_description.rejections import InputError
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "sim.launch.py"
@@ -129,6 +130,10 @@ def test_node_set_applies_arguments_and_rejects_bad_ones():
         "--params-file",
         str(nodes["sim_node"].parameter_file),
     ]
+    # the value a node starts with: its override, else its parameter file's
+    assert nodes["controller_node"].parameter("law") == "fisher"
+    defaults = node_defaults("wam_hybrid_control", "controller_node")
+    assert nodes["controller_node"].parameter("hold_kp") == defaults["hold_kp"]
     with pytest.raises(InputError, match="payload: 'anvil' is not one of"):
         node_set({"payload": "anvil"})
     with pytest.raises(InputError, match="unknown arguments"):
@@ -136,8 +141,6 @@ def test_node_set_applies_arguments_and_rejects_bad_ones():
 
 
 def test_every_node_names_an_installed_parameter_section():
-    from wam_description.parameters import node_defaults
-
     for node in node_set():
         if node.parameter_file.exists():
             assert node_defaults(node.package, node.executable)
