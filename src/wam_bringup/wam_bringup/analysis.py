@@ -171,7 +171,8 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
     wam = shared_model(payload)
     contact = s["contact"] & s["active"]
     active = s["active"]
-    joint_error = (s["q"] - s["q_d"])[active]
+    error = s["q"] - s["q_d"]
+    joint_error = error[active]
     # normal force: the desired force's direction (the desired wrench's force)
     desired_force = np.linalg.norm(s["w_d"][:, :3], axis=1)
     direction = np.divide(
@@ -199,7 +200,7 @@ def analyse(bag: Path, out_dir: Path, contacts: int, payload: str | None = None,
         "max_joint_error": float(np.max(np.abs(joint_error))) if joint_error.size else 0.0,
         # the contact goal's alone: free-motion goals may aim below a surface (a seat, an
         # approach into contact), where the "error" is the pressing
-        "rms_joint_error_in_contact": _rms((s["q"] - s["q_d"])[contact]),
+        "rms_joint_error_in_contact": _rms(error[contact]),
         "contact_cycles": int(contact.sum()),
         "rms_force_error": _rms((true_normal - desired_force)[contact]),
         "max_force_error": float(np.max(np.abs((true_normal - desired_force)[contact])))

@@ -41,8 +41,6 @@ from rosidl_parser.definition import (
     NamespacedType,
 )
 
-frombuffer = np.frombuffer
-
 # rosidl basic types with a fixed-size little-endian encoding (the CDR_LE encapsulation): the
 # numpy dtype and the struct code of each
 DTYPES = {
