@@ -8,12 +8,14 @@ the surfaces with ``seat_force``, and the contact goal's desired force starts fr
 import numpy as np
 import pytest
 
-from wam_bringup.scenarios import SCENARIOS
+from wam_bringup.scenarios import SCENARIOS, seat_pose
 from wam_bringup.task import plane_segments
+from wam_description import names
 from wam_description.model import shared_model
 from wam_description.parameters import node_defaults
 from wam_hybrid_control.hybrid_law import Gains, JointSpaceHybridLaw, Reference
 from wam_hybrid_control.lockstep import run
+from wam_sim.contact import EnvironmentType, make_environment
 from wam_sim.scenarios import plane_under_tip, sphere_centres, walls_at_spheres
 from wam_sim.simulator import Simulator, SimulatorConfig
 
@@ -87,3 +89,26 @@ def test_the_plane_goal_ramps_up_from_the_seat_force():
     steps = np.abs(np.diff(segment.wrenches[:, 2]))
     assert steps.max() < 0.05  # N per cycle: no step anywhere, the hand-over included
     np.testing.assert_allclose(segment.wrenches[-1], np.zeros(6), atol=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_seat_holds_any_pose_on_any_plane_with_any_force(seed):
+    """Seeded random poses inside the limits, planes through the tip at random tilts, random
+    forces: the hold about ``seat_pose`` rests at the pose pressing with that force."""
+    rng = np.random.default_rng(seed)
+    wam = shared_model("pawn")
+    q0 = rng.uniform(wam.lower + 0.3, wam.upper - 0.3)
+    normal = rng.normal(size=3)
+    normal[2] = abs(normal[2]) + 0.5  # any tilt up to ~70° from the vertical
+    normal /= np.linalg.norm(normal)
+    force = rng.uniform(0.5, 5.0)
+    sim = Simulator(SimulatorConfig(payload="pawn"))
+    tip = wam.frame_position(q0)
+    sim.set_environment(make_environment(EnvironmentType.PLANE, [tip], [normal], "pawn"))
+    sim.reset(q0, np.zeros(4))
+    q_seat = seat_pose("pawn", q0, (names.TIP_FRAME,), normal[None], [force],
+                       CONTROLLER["hold_kp"])  # fmt: skip
+    zero = np.zeros(4)
+    record = run(sim, hold_law("pawn"), lambda t: Reference(q_seat, zero, zero, np.zeros(6)), 500)
+    np.testing.assert_allclose(record.forces[:, 0], force, rtol=1e-3)
+    assert np.abs(record.q - q0).max() < 1e-5
