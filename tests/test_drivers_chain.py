@@ -150,7 +150,9 @@ def test_chain_estimates_velocity_and_calibrates_the_jr3(start_node, ros_node, t
     # no longer commanded, comes to rest elsewhere (on the joint stops), where the
     # calibration's small mass and centre errors give another mean
     pose = np.array(CALIBRATION_POSES[4])
-    run_poses(start_node, ros_node, (4,), move=0.8, dwell=0.8)
+    # a dwell long enough that the arm rests for well over 250 cycles however slowly the PD
+    # settles on a loaded machine (a fresh-clone run with 0.8 s had 207)
+    run_poses(start_node, ros_node, (4,), move=0.8, dwell=1.5)
     still = [
         k
         for k in sorted(rec.compensated)
@@ -159,6 +161,6 @@ def test_chain_estimates_velocity_and_calibrates_the_jr3(start_node, ros_node, t
         and np.abs(rec.truth_q[k] - pose).max() < 0.01
     ]
     at_rest = np.array([rec.compensated[k] for k in still])
-    assert 250 < len(at_rest) <= 800, len(at_rest)  # within the 0.8 s dwell
+    assert 250 < len(at_rest) <= 1500, len(at_rest)  # within the 1.5 s dwell
     np.testing.assert_array_less(np.abs(at_rest.mean(axis=0)), 0.5 * NOISE)
     np.testing.assert_allclose(at_rest.std(axis=0), NOISE, rtol=0.3)
