@@ -187,45 +187,92 @@ def test_rounding_of_stamp_differences_does_not_rediscretize():
     assert kf.period == T + 1e-6
 
 
+def quantized_motion(rng: np.random.Generator, periods: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Seeded random sinusoids per channel sampled after ``periods``: (the angles quantized
+    to their count centres, the true velocities)."""
+    t = np.cumsum(periods)
+    frequency, phase = rng.uniform(0.2, 3.0, 4), rng.uniform(0.0, 6.0, 4)
+    amplitude = rng.uniform(0.5, 3.0, 4)
+    arg = 2 * np.pi * np.outer(t, frequency) + phase
+    angles = (np.floor(amplitude * np.sin(arg) / QUANTUM) + 0.5) * QUANTUM
+    return angles, amplitude * 2 * np.pi * frequency * np.cos(arg)
+
+
+def never_frozen_step(monkeypatch, kf: KinematicKalman, m: np.ndarray, period: float):
+    """One step of the full recursion of a filter that never freezes its gain."""
+    monkeypatch.setattr("wam_drivers.kalman.CONVERGED", -1.0)
+    monkeypatch.setattr("wam_drivers.kalman.RETURN_TOLERANCE", -1.0)
+    estimate = kf.step(m, period)
+    monkeypatch.undo()
+    assert kf.converged_gain is None
+    return estimate
+
+
 @pytest.mark.parametrize("order", ORDERS)
 def test_the_converged_gain_gives_the_full_recursions_estimates(order, monkeypatch):
-    """Seeded random quantized motions with period changes: the filter that freezes its gain
-    once the covariance converged gives the estimates of one that never does, to 1e-9 of
-    their range, and the frozen gain is the Riccati equation's steady-state gain."""
+    """Seeded random quantized motions at a constant period: the filter that freezes its
+    gain once the covariance converged gives the estimates of one that never does, to 1e-9
+    of their range, and the frozen gain is the Riccati equation's steady-state gain."""
     rng = np.random.default_rng(order)
     intensity = [1e3, 1e4, 1e5, 1e6] if order == 3 else [1e1, 1e2, 1e3, 1e4]
     frozen, full = KinematicKalman(order, intensity, R, T), KinematicKalman(order, intensity, R, T)
-    periods = np.where(rng.random(3000) < 0.01, 2 * T, T)  # an occasional late sample
-    t = np.cumsum(periods)
-    motion = np.sin(np.outer(t, rng.uniform(0.5, 5.0, 4)) + rng.uniform(0, 6, 4))
     frozen_steps = 0
-    for k, (period, m) in enumerate(zip(periods, QUANTUM * np.round(motion / QUANTUM),
-                                        strict=True)):  # fmt: skip
-        x1, v1 = frozen.step(m, period)
+    for k, m in enumerate(quantized_motion(rng, np.full(3000, T))[0]):
+        x1, v1 = frozen.step(m, T)
         frozen_steps += frozen.converged_gain is not None
-        monkeypatch.setattr("wam_drivers.kalman.CONVERGED", -1.0)  # never converged
-        x2, v2 = full.step(m, period)
-        monkeypatch.undo()
-        assert full.converged_gain is None
-        np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9)
+        x2, v2 = never_frozen_step(monkeypatch, full, m, T)
+        np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9 * 3.0)
         np.testing.assert_allclose(v1, v2, rtol=0, atol=1e-9 * 30.0, err_msg=f"sample {k}")
-    assert frozen_steps > len(periods) / 10  # the frozen gain was used (low Q: slow to converge)
+    assert frozen_steps > 3000 / 10  # the frozen gain was used (low Q: slow to converge)
     steady = np.array([steady_state_gain(order, q, R, T) for q in intensity])
-    frozen.step(m, T)  # the last period may have been 2T: converge at T again
-    for _ in range(500):
-        frozen.step(m, T)
-    assert frozen.converged_gain is not None
     gain = frozen.converged_gain.reshape(4, order, 4)
     np.testing.assert_allclose(np.einsum("iji->ij", gain), steady, rtol=1e-9)
 
 
+@pytest.mark.parametrize(
+    ("order", "intensity", "lost", "full_steps_per_gap"),
+    [(2, 1e3, 0.005, 4), (2, 1e3, 0.02, 4), (3, 1e5, 0.005, 25), (3, 1e5, 0.02, 25)],
+)
+def test_after_lost_samples_the_steady_state_returns(
+    order, intensity, lost, full_steps_per_gap, monkeypatch
+):
+    """Seeded random motions with a fraction ``lost`` of samples lost (gaps of 2 or 3
+    periods): after each gap the filter runs the exact recursion for at most
+    ``full_steps_per_gap`` steps (the never-frozen one's gain takes ~90 to converge for the
+    default filter) and takes the steady state again; its velocities stay those of the
+    never-frozen filter to 0.2 % of their RMS error, which is unchanged to 1e-4."""
+    rng = np.random.default_rng(round(lost * 1000) + order)
+    periods = np.where(rng.random(20000) < lost, rng.integers(2, 4, 20000) * T, T)
+    angles, velocities = quantized_motion(rng, periods)
+    steady, exact = (KinematicKalman(order, [intensity] * 4, R, T) for _ in range(2))
+    steady_errors, exact_errors, full_steps = [], [], 0
+    for k, (period, m, v) in enumerate(zip(periods, angles, velocities, strict=True)):
+        steady_errors.append(steady.step(m, period)[1] - v)
+        full_steps += k > 500 and steady.converged_gain is None
+        exact_errors.append(never_frozen_step(monkeypatch, exact, m, period)[1] - v)
+    gaps = np.sum(periods[500:] > 1.5 * T)
+    assert gaps > 50
+    assert full_steps <= full_steps_per_gap * gaps
+    e_steady, e_exact = np.array(steady_errors[500:]), np.array(exact_errors[500:])
+    rms_exact = np.sqrt(np.mean(e_exact**2))
+    assert np.sqrt(np.mean(e_steady**2)) == pytest.approx(rms_exact, rel=1e-4)
+    assert np.abs(e_steady - e_exact).max() < 2e-3 * rms_exact
+
+
 def test_a_period_change_thaws_the_gain():
+    """A gap thaws the gain for the recursion; a lasting new period converges to its own
+    steady state."""
     kf = KinematicKalman(2, [1e3], R, T)
     for _ in range(100):
         kf.step(np.zeros(1), T)
     assert kf.converged_gain is not None
     kf.step(np.zeros(1), 2 * T)
     assert kf.converged_gain is None
+    for _ in range(200):
+        kf.step(np.zeros(1), 2 * T)
+    np.testing.assert_allclose(
+        kf.converged_gain[:, 0], steady_state_gain(2, 1e3, R, 2 * T), rtol=1e-9
+    )
 
 
 def test_block_diagonal_model_of_four_channels():

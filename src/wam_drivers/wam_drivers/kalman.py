@@ -34,9 +34,19 @@ into one ``filterpy.kalman.KalmanFilter`` with block-diagonal matrices (the same
 separate filters, one predict/update call per cycle). At a constant period the covariance
 recursion converges to its steady state (the discrete Riccati equation, :func:`steady_state_gain`);
 once no entry of the posterior covariance changes by more than :data:`CONVERGED` (relative)
-in a step,
-the gain is converged and the filter goes on with it, ``x ← F x + K (y − H F x)``, without
-filterpy's 12 × 12 covariance update (a 1 kHz cycle's largest cost), until the period changes.
+in a step, the gain is converged and the filter goes on with it, ``x ← F x + K (y − H F x)``
+per channel, without filterpy's 12 × 12 covariance update (~150 µs a step on the 2-core
+machine, against ~5 µs), until the period changes.
+
+A lost sample (a gap of whole periods) changes the period for one step: the recursion runs
+filterpy's exact step over the gap and then at the period again. Its gain returns towards
+the steady state geometrically, but reaching :data:`CONVERGED` took ~90 full steps for the
+default constant-acceleration filter: 14 ms of CPU over the next 90 cycles per lost sample,
+which under load made the next losses likelier. So once the posterior covariance is back
+within :data:`RETURN_TOLERANCE` of the steady state of that period (~20 steps for the
+default, 3 for the thesis' filter), the filter takes that steady state (gain and covariance)
+again. On seeded motions with 0.5–2 % of the samples lost, its velocities then stay within
+0.2 % of their RMS error of the never-frozen recursion's (``test_drivers_kalman``).
 """
 
 from __future__ import annotations
@@ -56,6 +66,9 @@ CONVERGED = 1e-12
 # Periods closer than this (s) share one discretization: stamps are whole nanoseconds, and the
 # difference of two stamps in float seconds carries ~1e-16 s of rounding that must not count.
 PERIOD_RESOLUTION = 1e-9
+# After a gap, the posterior covariance within this (relative, entry by entry) of the steady
+# state it left: the filter takes that steady state again.
+RETURN_TOLERANCE = 1e-3
 
 
 def chain_discretization(order: int, period: float) -> tuple[NDArray, NDArray]:
@@ -130,6 +143,10 @@ class KinematicKalman:
         self._block = ((blocks + rows).ravel(), (blocks + cols).ravel())  # the diagonal blocks
         self.period = math.nan
         self.converged_gain: NDArray | None = None  # K once the recursion converged
+        self._steady: tuple[float, NDArray, NDArray] | None = None  # its (period, K, P)
+        self._steady_gain = np.zeros((self.channels, order))  # K's per-channel columns
+        self._states = np.zeros((self.channels, order))  # x per channel, a view of filter.x
+        self._transition = np.eye(order)  # one channel's F at :attr:`period`, transposed
         self.set_period(period)
         self.initialized = False
 
@@ -139,6 +156,7 @@ class KinematicKalman:
         if abs(period - self.period) <= PERIOD_RESOLUTION:
             return
         F1, Q1 = chain_discretization(self.order, period)
+        self._transition = F1.T.copy()
         self.filter.F[self._block] = np.tile(F1.ravel(), self.channels)
         self.filter.Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
         self.period = period
@@ -156,6 +174,7 @@ class KinematicKalman:
         if velocities is not None:
             x[self._position + 1] = velocities
         f.x = x.reshape(-1, 1)
+        self._states = f.x.reshape(self.channels, self.order)
         P = np.zeros((f.dim_x, f.dim_x))
         for r, start in zip(np.diag(f.R), self._position, strict=True):
             spread = [r] + [
@@ -164,7 +183,7 @@ class KinematicKalman:
             P[start : start + self.order, start : start + self.order] = np.diag(spread)
         f.P = P
         self.initialized = True
-        self.converged_gain = None
+        self.converged_gain = self._steady = None
 
     def reset(self) -> None:
         """The next :meth:`step` re-initializes the filter at its measurement."""
@@ -175,7 +194,6 @@ class KinematicKalman:
 
         The first call initializes the filter at the measurement (zero velocity).
         """
-        f = self.filter
         if not self.initialized:
             self.initialize(positions)
         else:
@@ -183,22 +201,49 @@ class KinematicKalman:
                 self.set_period(period)
             if self.converged_gain is None:
                 self._full_step(positions)
-            else:  # the converged gain: F x, then the update with K
-                x = f.F @ f.x
-                x += self.converged_gain @ (positions[:, None] - x[self._position])
-                f.x = x
-        x = f.x[:, 0]
-        return x[self._position], x[self._position + 1]
+            else:
+                self._steady_step(positions)
+        x = self._states
+        return x[:, 0].copy(), x[:, 1].copy()
+
+    def _steady_step(self, positions: NDArray) -> None:
+        """With the converged gain, per channel: ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)``."""
+        x = self._states
+        x[:] = x @ self._transition
+        x += (positions - x[:, 0])[:, None] * self._steady_gain
 
     def _full_step(self, positions: NDArray) -> None:
         """filterpy's predict and update; the gain is frozen once the posterior covariance
-        stopped changing (:data:`CONVERGED`)."""
+        stopped changing (:data:`CONVERGED`), or once it is back within
+        :data:`RETURN_TOLERANCE` of the steady state of this period (after a gap)."""
         f = self.filter
         before = f.P
         f.predict()
         f.update(positions)
+        self._states = f.x.reshape(self.channels, self.order)  # filterpy made a new x
+        if self._back_to_steady_state():
+            return
         if np.all(np.abs(f.P - before) <= CONVERGED * np.abs(f.P)):  # entry by entry
-            self.converged_gain = f.K.copy()
+            self._steady = (self.period, f.K.copy(), f.P.copy())
+            self._freeze(f.K)
+
+    def _back_to_steady_state(self) -> bool:
+        """After a gap: if the covariance is within :data:`RETURN_TOLERANCE` of the steady
+        state of this period, take that steady state (covariance and gain)."""
+        steady, f = self._steady, self.filter
+        if steady is None or abs(steady[0] - self.period) > PERIOD_RESOLUTION:
+            return False
+        if not np.all(np.abs(f.P - steady[2]) <= RETURN_TOLERANCE * np.abs(steady[2])):
+            return False
+        f.P = steady[2].copy()
+        self._freeze(steady[1])
+        return True
+
+    def _freeze(self, gain: NDArray) -> None:
+        """Go on with the converged ``gain`` (:meth:`_steady_step`)."""
+        self.converged_gain = gain.copy()
+        blocks = self.converged_gain.reshape(self.channels, self.order, self.channels)
+        self._steady_gain = np.einsum("cjc->cj", blocks).copy()
 
     @property
     def gain(self) -> NDArray:
