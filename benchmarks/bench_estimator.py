@@ -19,14 +19,22 @@ for the step signal, the 90 % settling time after the step (ms). Targets (issue 
 default estimator's RMS at least 1.5× below finite differences on both signals, its lag at
 1 Hz under 2 ms; goal: causal RMS within 2× of the offline filter.
 
+Lost samples (the real-time loop's missed cycles): the default estimator on the sine with
+``LOST`` of the samples dropped (seeded, gaps of 2–3 periods): RMS error, the full
+(filterpy) steps per lost sample and the CPU per sample, against the same filter that, as
+before, stays in the full recursion until its covariance converges to ``CONVERGED`` again.
+
 Run: ``python benchmarks/bench_estimator.py``.
 """
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
+import wam_drivers.kalman as kalman_module
 from wam_description.transmission import wam_transmission
 from wam_drivers.kalman import KinematicKalman, quantization_variance, thesis_variance
 from wam_drivers.polynomial_fit import PolynomialFit
@@ -41,6 +49,7 @@ STEP = 0.2  # rad/s, every joint
 STEP_TIME = 1.6
 SKIP = 0.2  # s excluded from the RMS at both ends
 TRANSIENT = 0.1  # s after the step: the transient's RMS
+LOST = 0.01  # share of samples lost in the lost-samples case
 
 
 def motion(step: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -161,6 +170,32 @@ def at_joints(order: int, intensity: float, variance: float):
     return run
 
 
+def lost_samples(return_tolerance: float) -> tuple[float, float, float]:
+    """The default estimator on the sine with LOST of the samples dropped: (RMS error, full
+    steps per lost sample, CPU µs per sample) with ``RETURN_TOLERANCE`` as given."""
+    t, q, v = motion(step=False)
+    rng = np.random.default_rng(0)
+    keep = np.ones(len(t), dtype=bool)
+    for start in np.flatnonzero(rng.random(len(t)) < LOST):
+        keep[start : start + rng.integers(1, 3)] = False  # a gap of 2 or 3 periods
+    keep[0] = True
+    t, z, v = t[keep], measured(q[keep]), v[keep]
+    saved, kalman_module.RETURN_TOLERANCE = kalman_module.RETURN_TOLERANCE, return_tolerance
+    try:
+        estimator = JointVelocityEstimator(wam_transmission(), EstimatorSettings())
+        filter_ = estimator.estimator
+        estimates, full_steps, start = np.empty_like(z), 0, time.process_time()
+        for k in range(len(t)):
+            period = t[k] - t[k - 1] if k else PERIOD
+            estimates[k] = estimator.step(z[k], period)[1]
+            full_steps += t[k] > SKIP and filter_.converged_gain is None
+        cpu = (time.process_time() - start) / len(t)
+    finally:
+        kalman_module.RETURN_TOLERANCE = saved
+    gaps = int(np.sum(np.diff(t[t > SKIP]) > 1.5 * PERIOD))
+    return rms(t, estimates, v), full_steps / max(gaps, 1), cpu * 1e6
+
+
 def main() -> None:
     quantum = wam_transmission().radians_per_count
     fd = Result("finite differences", finite_differences)
@@ -213,6 +248,18 @@ def main() -> None:
         f"goal RMS within 2x of the best offline Gaussian: sine "
         f"{default.rms_sine / best_sine:.2f}x, step {default.rms_step / best_step:.2f}x"
     )
+    print(f"== lost samples: {LOST:.0%} of the sine's samples dropped (gaps of 2-3 periods)")
+    back = lost_samples(kalman_module.RETURN_TOLERANCE)
+    stay = lost_samples(-1.0)
+    for name, (error, full, cpu) in (
+        (f"back to the steady state (RETURN_TOLERANCE {kalman_module.RETURN_TOLERANCE:g})", back),
+        ("baseline: full recursion until converged again", stay),
+    ):
+        print(
+            f"  {name:56s} RMS {error:.5f} rad/s, {full:5.1f} full steps per lost sample,"
+            f" {cpu:6.1f} us CPU per sample"
+        )
+    print(f"  CPU per sample: {stay[2] / back[2]:.2f}x less than the baseline")
 
 
 if __name__ == "__main__":
