@@ -110,7 +110,11 @@ def real_time_tracking(seconds: float) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(os.getpid() % 100 + 101)
     log_dir = Path(tempfile.mkdtemp(prefix="bench_sim_"))
     sim = NodeProcess(
-        INSTALL, "wam_sim", "sim_node", ["--ros-args", "-p", "timing_mode:=real_time"], log_dir
+        INSTALL,
+        "wam_sim",
+        "sim_node",
+        ["--ros-args", "-p", "timing_mode:=real_time", "-p", "warmup_cycles:=0"],
+        log_dir,
     )
     rclpy.init()
     node = rclpy.create_node("bench_sim_real_time")

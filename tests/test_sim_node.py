@@ -358,7 +358,15 @@ def test_real_time_runs_on_absolute_deadlines(start_node, ros_node):
     """The schedule follows the wall clock and every lost period is counted: elapsed periods
     track wall time, lost periods = elapsed periods − cycles (whatever the CPU load; whether
     the node keeps up at 1 kHz is benchmarks/bench_sim.py's measurement)."""
-    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    node = start_node(
+        "wam_sim",
+        "sim_node",
+        "--ros-args",
+        "-p",
+        "timing_mode:=real_time",
+        "-p",
+        "warmup_cycles:=0",
+    )
     clock: list[tuple[float, float]] = []
     timing: list[tuple[float, dict[str, int]]] = []
 
@@ -388,7 +396,15 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     """Real time: a cycle integrated with a command that does not answer it is a missed cycle
     (a stale-command step) and /diagnostics reports the sensors-to-answer latency. Unanswered,
     every cycle is missed; answered by the test's controller, not all are."""
-    start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    start_node(
+        "wam_sim",
+        "sim_node",
+        "--ros-args",
+        "-p",
+        "timing_mode:=real_time",
+        "-p",
+        "warmup_cycles:=0",
+    )
     loop = Lockstep(ros_node)
     loop.answer = False
     latency: dict[str, float] = {}
@@ -411,8 +427,39 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     assert 0.0 < latency["latency_p50_ms"] <= latency["latency_p99_ms"] < 1000.0
 
 
+def test_real_time_warms_up_in_lockstep_then_follows_the_wall_clock(start_node, ros_node):
+    """The first ``warmup_cycles`` wait for their commands: unanswered, the arm stands still at
+    cycle 0 (sensors resent, no step, nothing missed); answered, they pass as fast as the
+    answers come, then the wall-clock schedule starts: elapsed periods count from there."""
+    start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time",
+               "-p", "warmup_cycles:=200")  # fmt: skip
+    loop = Lockstep(ros_node)
+    loop.answer = False
+    spin_until(ros_node, lambda: loop.timing.get("waits", 0) >= 3, timeout=30.0)
+    waiting = dict(loop.timing)
+    assert waiting["steps"] == 0 and waiting["stale_command_steps"] == 0
+    assert loop.cycle == 0 and waiting["elapsed_periods"] == 0
+    loop.answer = True
+    loop.send(loop.currents)  # answer the cycle the resends show
+    spin_until(ros_node, lambda: loop.timing.get("steps", 0) >= 1200, timeout=60.0)
+    running = dict(loop.timing)
+    # warm-up: each of the 200 cycles integrated with its own answer; after it the schedule
+    # counts elapsed periods from cycle 200 on, and every one is released
+    assert running["elapsed_periods"] == running["steps"] + running["lost_periods"]
+    assert running["elapsed_periods"] >= 1200
+    assert running["stale_command_steps"] < running["steps"] - 200
+
+
 def test_real_time_sigint_exits_cleanly(start_node, ros_node):
-    node = start_node("wam_sim", "sim_node", "--ros-args", "-p", "timing_mode:=real_time")
+    node = start_node(
+        "wam_sim",
+        "sim_node",
+        "--ros-args",
+        "-p",
+        "timing_mode:=real_time",
+        "-p",
+        "warmup_cycles:=0",
+    )
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
     code = node.stop()

@@ -15,6 +15,7 @@ from typing import ClassVar
 import pytest
 
 from wam_bringup.launcher import realtime_prefix
+from wam_bringup.run_task import with_overrides
 from wam_bringup.system import arguments, loop_nodes, node_set, processes
 from wam_description.parameters import node_defaults
 from wam_description.rejections import InputError
@@ -138,6 +139,24 @@ def test_node_set_applies_arguments_and_rejects_bad_ones():
         node_set({"payload": "anvil"})
     with pytest.raises(InputError, match="unknown arguments"):
         node_set({"speed": "fast"})
+
+
+def test_command_line_overrides_are_typed_as_ros_parses_them():
+    """``--driver-param watchdog_cycles:=20`` reaches a shared process's parameter file as
+    the integer 20 (a string there was refused by the node), and ``-p`` as ROS reads it."""
+    nodes = with_overrides(
+        node_set(), "stg_driver_node", ["watchdog_cycles:=20", "backend:=simulated",
+                                        "home_positions:=[0.0, 0.9, 0.0, 1.5]"],
+    )  # fmt: skip
+    driver = next(n for n in nodes if n.executable == "stg_driver_node")
+    assert driver.overrides["watchdog_cycles"] == 20
+    assert driver.overrides["backend"] == "simulated"
+    assert driver.overrides["home_positions"] == [0.0, 0.9, 0.0, 1.5]
+    shared = next(p for p in processes(nodes, "loop") if p.shared)
+    document = shared.overrides()
+    assert document["/**/stg_driver_node"]["ros__parameters"]["watchdog_cycles"] == 20
+    with pytest.raises(SystemExit, match="use NAME:=VALUE"):
+        with_overrides(nodes, "stg_driver_node", ["watchdog_cycles=20"])
 
 
 def test_every_node_names_an_installed_parameter_section():

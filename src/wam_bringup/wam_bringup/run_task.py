@@ -445,7 +445,8 @@ def with_overrides(
     nodes: list, executable: str, assignments: list[str], option: str = "--sim-param"
 ) -> list:
     """``nodes`` with ``NAME:=VALUE`` parameter ``assignments`` (of command-line ``option``)
-    added to ``executable``'s overrides (as ``-p NAME:=VALUE`` would set them; read-only ones
+    added to ``executable``'s overrides (as ``-p NAME:=VALUE`` would set them, the value read
+    as YAML, so ``10`` is an integer in a shared process's parameter file too; read-only ones
     such as ``model_mismatch.*`` or ``ripple_table_file`` need this, set before the node
     starts)."""
     extra = {}
@@ -453,7 +454,10 @@ def with_overrides(
         name, sep, value = assignment.partition(":=")
         if not sep or not name:
             raise SystemExit(f"{option} {assignment!r}: use NAME:=VALUE")
-        extra[name] = value
+        try:
+            extra[name] = yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            raise SystemExit(f"{option} {assignment!r}: {err}") from None
     return [replace(n, overrides={**n.overrides, **extra}) if n.executable == executable else n
             for n in nodes]  # fmt: skip
 

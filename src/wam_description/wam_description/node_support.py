@@ -13,6 +13,7 @@ shared memory released.
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import sys
@@ -86,6 +87,27 @@ _PARAMETER_SERVICES = (
     "set_parameters",
     "set_parameters_atomically",
 )
+
+
+class LogThrottle:
+    """True at most once per ``period`` s: guards a log call on a 1 kHz path.
+
+    rclpy's own ``throttle_duration_sec`` identifies its caller through ``inspect`` (source
+    files, ``realpath``) on every call, also when it then drops the message: ~0.1 ms a call.
+    Under load a late command came every cycle, and those throttled warnings took half of
+    the loop's CPU, which kept it late. Ask this first: ``if self.late_log(): log(...)``.
+    """
+
+    def __init__(self, period: float = 1.0) -> None:
+        self.period = float(period)
+        self._next = -math.inf
+
+    def __call__(self) -> bool:
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self.period
+        return True
 
 
 _STOP = threading.Event()  # set by SIGINT/SIGTERM in a run_node process

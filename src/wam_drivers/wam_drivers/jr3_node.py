@@ -58,6 +58,7 @@ from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
+    LogThrottle,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -159,6 +160,7 @@ class Jr3Node(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
+        self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.status = {
             "published": 0,
             "unpaired_readings": 0,
@@ -248,9 +250,8 @@ class Jr3Node(Node):
     # --- readings ----------------------------------------------------------------------
     def reject(self, kind: str, err: InputError) -> None:
         total = self.rejections.count(kind)
-        self.get_logger().warning(
-            f"rejected {kind} ({total} so far): {err}", throttle_duration_sec=1.0
-        )
+        if self.reject_log():
+            self.get_logger().warning(f"rejected {kind} ({total} so far): {err}")
 
     def on_joint_states(self, msg: Any) -> None:
         try:

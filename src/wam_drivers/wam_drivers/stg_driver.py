@@ -31,6 +31,11 @@ from wam_drivers.safety import OutputSafety
 from wam_drivers.servotogo import ServoToGoCard
 
 
+class StaleCommandError(InputError):
+    """A command for a cycle already answered: a late answer (the loop fell behind), not
+    malformed input."""
+
+
 class StgDriver:
     """The card, the homing, the torque-to-DAC path and the output safety, cycle by cycle."""
 
@@ -73,7 +78,8 @@ class StgDriver:
     def command(self, cycle: int, torques) -> bool:
         """Apply the torque command for ``cycle``; True if that answered the waiting cycle.
 
-        Raises :class:`InputError` for a stale or future cycle and for invalid torques (an
+        Raises :class:`StaleCommandError` for a stale cycle, :class:`InputError` for a future
+        cycle and for invalid torques (an
         invalid command for the waiting cycle answers it as missed first). With the outputs
         off, or for a cycle that was sampled while they were off, commands are ignored
         (counted) and False returned.
@@ -83,7 +89,9 @@ class StgDriver:
             return False
         waiting = self.cycle if not self.answered else None
         if waiting is None or cycle < waiting:
-            raise InputError(f"command for cycle {cycle} is stale (last sample: {self.cycle})")
+            raise StaleCommandError(
+                f"command for cycle {cycle} is stale (last sample: {self.cycle})"
+            )
         if cycle > waiting:
             raise InputError(f"command for cycle {cycle} is ahead of cycle {waiting}")
         try:

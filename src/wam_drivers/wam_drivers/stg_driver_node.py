@@ -65,6 +65,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
+    LogThrottle,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -81,7 +82,7 @@ from wam_drivers.motor_output import MotorOutput
 from wam_drivers.port_io import DevPort, PortAccessError
 from wam_drivers.safety import OutputSafety, OutputState
 from wam_drivers.servotogo import CardError, ServoToGoCard
-from wam_drivers.stg_driver import StgDriver
+from wam_drivers.stg_driver import StaleCommandError, StgDriver
 from wam_interfaces.msg import MotorCurrentCommand
 
 NODE_NAME = "stg_driver_node"
@@ -158,6 +159,8 @@ class StgDriverNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
+        self.missed_log = LogThrottle()  # 1 kHz path: at most one warning a second
+        self.late_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.transmission = wam_transmission()
         self.wam = shared_model("pawn")
         self.driver: StgDriver | None = None
@@ -301,9 +304,8 @@ class StgDriverNode(Node):
         misses = safety.counts["missed_cycles"]
         if misses != self._reported_misses:
             self._reported_misses = misses
-            self.get_logger().warning(
-                f"missed cycle ({misses} so far): {safety.last_miss}", throttle_duration_sec=1.0
-            )
+            if self.missed_log():
+                self.get_logger().warning(f"missed cycle ({misses} so far): {safety.last_miss}")
         if safety.state is self._reported_state:
             return
         if safety.state is OutputState.WATCHDOG_FAULT:
@@ -313,6 +315,13 @@ class StgDriverNode(Node):
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
         self.get_logger().warning(f"rejected {kind} ({total} so far): {message}")
+
+    def reject_late(self, err: StaleCommandError) -> None:
+        """A late answer: counted, logged at most once a second (under load one comes every
+        cycle)."""
+        total = self.rejections.count("joint_torque_command")
+        if self.late_log():
+            self.get_logger().warning(f"rejected joint_torque_command ({total} so far): {err}")
 
     # --- cycles --------------------------------------------------------------------------
     def stamp(self, cycle: int) -> Time:
@@ -385,6 +394,9 @@ class StgDriverNode(Node):
         was_answered = driver.answered
         try:
             applied = driver.command(msg.cycle, msg.effort)
+        except StaleCommandError as err:
+            self.reject_late(err)
+            applied = False
         except InputError as err:
             self.reject("joint_torque_command", str(err))
             applied = False

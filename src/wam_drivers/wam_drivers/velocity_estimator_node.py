@@ -28,6 +28,7 @@ from wam_description import loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LOOP_PUBLISHED,
+    LogThrottle,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -107,6 +108,7 @@ class VelocityEstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
+        self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.status = {"estimates": 0, "restarts": 0, "duplicates": 0}
         self.transmission = wam_transmission()
         self.estimator: JointVelocityEstimator | None = None
@@ -143,9 +145,8 @@ class VelocityEstimatorNode(Node):
 
     def reject(self, err: InputError) -> None:
         total = self.rejections.count("joint_states")
-        self.get_logger().warning(
-            f"rejected joint_states ({total} so far): {err}", throttle_duration_sec=1.0
-        )
+        if self.reject_log():
+            self.get_logger().warning(f"rejected joint_states ({total} so far): {err}")
 
     def on_joint_states(self, msg: JointState) -> None:
         try:

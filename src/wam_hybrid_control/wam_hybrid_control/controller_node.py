@@ -62,6 +62,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
+    LogThrottle,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -191,6 +192,7 @@ class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
         self.rejections = RejectionCounter()
+        self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.controller: HybridController | None = None
         self.params = LiveParameters(
             self, PACKAGE, NODE_NAME, PARAMETERS, self._apply, self.rejections
@@ -264,7 +266,8 @@ class ControllerNode(Node):
 
     def reject(self, kind: str, err: InputError) -> None:
         self.rejections.count(kind)
-        self.get_logger().warning(f"rejected {kind}: {err}", throttle_duration_sec=1.0)
+        if self.reject_log():
+            self.get_logger().warning(f"rejected {kind}: {err}")
 
     # --- inputs ---------------------------------------------------------------------------
     def _cycle(self, stamp: Any) -> tuple[float, int]:

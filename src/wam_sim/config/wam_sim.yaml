@@ -20,9 +20,14 @@ sim_node:
     # valid command after this time (s), integrate cycle k with the last accepted command held
     # (the card's DACs hold their output), counted as a stale-command step.
     command_timeout: 0.0
-    # Lockstep: while waiting, republish the sensors of cycle k every resend_period (s), in
-    # case a best-effort message was lost (counted as waits).
+    # While a cycle waits for its command (lockstep; real time: the warm-up), republish its
+    # sensors every resend_period (s), in case a best-effort message was lost (counted as
+    # waits).
     resend_period: 0.02
+    # Real time: the first cycles run in lockstep (each waits for its command), then the
+    # wall-clock schedule starts: the loop's start-up is no missed cycle. 0: the schedule
+    # starts at start-up (the arm falls until commanded).
+    warmup_cycles: 100
     # Joint configuration (rad) at start-up.
     initial_positions: [0.1, 0.9, 0.2, 1.5]
     # Seed (>= 0) of the torque-noise and sensor-noise streams (restarted at every reset) and of

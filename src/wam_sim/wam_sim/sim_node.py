@@ -30,17 +30,23 @@ arrives; while waiting, the sensors of cycle k are republished every ``resend_pe
 (counted as waits). With ``command_timeout`` = 0 (default) it waits indefinitely, so a run
 depends on nothing but the commands; with ``command_timeout`` > 0 a cycle is integrated after
 that time with the last accepted command held (counted as a stale-command step). Commands for
-an already integrated cycle are counted as late and dropped. ``real_time`` releases cycles on
-absolute deadlines ``t₀ + k T`` (t₀: start or reset): cycle k is integrated with the newest
-command held at its deadline and the sensors of k + 1 go out then. An answer to cycle k that
-arrives before the deadline is that newest command, so cycle k is integrated on its arrival
-and only released (published) at the deadline: the integration is off the loop's critical
-path, which keeps nearly the whole period for the answer. Missed periods are caught up (at
-most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released cycles, and
-the cycles integrated with a command that does not answer them count as stale-command steps
-(a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the cycle). In both
-modes /diagnostics reports the latency from sending a cycle's sensors to receiving the
-command that answers it (p50/p99/max over the last 1000 answers, ``loop_timing``).
+an already integrated cycle are counted as late and dropped. ``real_time`` releases cycles
+on absolute deadlines ``t₀ + k T``: cycle k is integrated with the newest command held at
+its deadline and the sensors of k + 1 go out then. The first ``warmup_cycles`` (default 100)
+run in lockstep, each waiting for its command, and the schedule starts after them: the
+loop's start-up (discovery, first calls) is no missed cycle and the arm does not fall
+meanwhile. Started at once (``warmup_cycles`` 0) or at the first command, the clock ran
+ahead of a loop whose first ~20 cycles took 3 ms each, and the driver's watchdog tripped
+within 40 ms in every run. A reset restarts the schedule at its cycle 0. An answer
+to cycle k that arrives before the deadline is that newest command, so cycle k is integrated
+on its arrival and only released (published) at the deadline: the integration is off the
+loop's critical path, which keeps nearly the whole period for the answer. Missed periods are
+caught up (at most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released
+cycles, and the cycles integrated with a command that does not answer them count as
+stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the
+cycle). In both modes /diagnostics reports the latency from sending a cycle's sensors to
+receiving the command that answers it (p50/p99/max over the last 1000 answers,
+``loop_timing``).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
 subscriber kind can match; a recorder lagging up to a second loses nothing), the command
@@ -136,7 +142,17 @@ PARAMETERS: dict[str, Spec] = {
         high=3600.0,
     ),
     "resend_period": Spec(
-        "Lockstep: period (s) of the sensor resends while waiting.", low=1e-3, high=60.0
+        "Period (s) of the sensor resends while a cycle waits for its command (lockstep; real "
+        "time: the warm-up).",
+        low=1e-3,
+        high=60.0,
+    ),
+    "warmup_cycles": Spec(
+        "Real time: cycles run in lockstep (each waits for its command) before the wall-clock "
+        "schedule starts, the loop's start-up; 0: the schedule starts at start-up." + FIXED,
+        low=0,
+        high=1_000_000,
+        read_only=True,
     ),
     "initial_positions": Spec(
         "Joint configuration (rad) at start-up and after a divergence reset.", -3.2, 3.2
@@ -286,6 +302,9 @@ class SimNode(Node):
         )
         p = self.params.values
         self.lockstep = p["timing_mode"] == "lockstep"
+        # real time: cycles in lockstep first, then whether the schedule runs
+        self.warmup_cycles = 0 if self.lockstep else int(p["warmup_cycles"])
+        self._started = False
         period = self.sim.config.period
         self.period_ns = round(period * 1e9)
         self.timing = {
@@ -310,18 +329,23 @@ class SimNode(Node):
         self._publish_latched(urdf)
         self._fresh = True  # sensors of a new cycle sent since the last watchdog tick
         self._waiting_since = time.monotonic()
-        self._start_schedule()
+        if not (self.lockstep or self.warmup_cycles):
+            self._start_schedule()
         self.publish_sensors()
         self.get_logger().info(
             f"{p['timing_mode']} simulation of the WAM with the {self.sim.config.payload}, "
-            f"T = {period * 1e3:g} ms, "
-            + (
-                f"command timeout {self.command_timeout:g} s"
-                if self.command_timeout > 0.0
-                else "waiting indefinitely for each command"
-            )
+            f"T = {period * 1e3:g} ms, {self._timing_note()}"
         )
         log_interfaces(self)
+
+    def _timing_note(self) -> str:
+        if not self.lockstep:
+            if self._started:
+                return "schedule running"
+            return f"schedule starts after {self.warmup_cycles} lockstep warm-up cycles"
+        if self.command_timeout > 0.0:
+            return f"command timeout {self.command_timeout:g} s"
+        return "waiting indefinitely for each command"
 
     # --- parameters ----------------------------------------------------------------------
     def _apply_parameters(self, values: dict[str, Any]) -> None:
@@ -528,7 +552,8 @@ class SimNode(Node):
         except InputError as err:
             self.reject("current_command", str(err))
             return
-        if self.lockstep and msg.cycle != self.sim.cycle:
+        waits = self.lockstep or not self._started  # for each cycle's command
+        if waits and msg.cycle != self.sim.cycle:
             if msg.cycle > self.sim.cycle:
                 self.reject("current_command", f"cycle {msg.cycle} is ahead of {self.sim.cycle}")
             else:
@@ -537,8 +562,13 @@ class SimNode(Node):
         self.command = currents
         if 0 <= self.released - msg.cycle < SENT_KEPT:
             self.latency.add(time.monotonic() - self._sent[msg.cycle % SENT_KEPT])
-        if self.lockstep:
+        if waits:
             self.advance(currents)
+            if not self.lockstep and self.sim.cycle >= self.warmup_cycles:
+                self._start_schedule()
+                self.get_logger().info(
+                    f"real-time schedule started after {self.sim.cycle} lockstep warm-up cycles"
+                )
         elif msg.cycle == self.sim.cycle and not self._ahead:
             # the answer came before the deadline: integrate now, release at the deadline
             truth = self.integrate(currents)
@@ -567,13 +597,26 @@ class SimNode(Node):
         self.timing["waits"] += 1
         self.publish_sensors()
 
+    def _resend_while_waiting(self) -> None:
+        """Real time, warming up: the sensors of the waiting cycle every resend_period."""
+        now = time.monotonic()
+        if now - self._waiting_since >= self.resend_period:
+            self.timing["waits"] += 1
+            self._waiting_since = now
+            self.publish_sensors()
+
     def _start_schedule(self) -> None:
-        """Real time: cycle k is due at ``t₀ + k T`` from now on."""
-        self._t0 = time.monotonic()
+        """Real time: from now on cycle k is due at ``t₀ + (k + 1) T``, the current cycle one
+        period from now."""
+        self._t0 = time.monotonic() - self.sim.cycle * self.sim.config.period
+        self._started = True
 
     def on_tick(self) -> None:
         """Real time: integrate every cycle whose deadline passed (at most MAX_CATCH_UP)."""
         if not self.context.ok():
+            return
+        if not self._started:
+            self._resend_while_waiting()
             return
         due = int((time.monotonic() - self._t0) / self.sim.config.period)
         first = self.released
@@ -607,7 +650,8 @@ class SimNode(Node):
         response.success, response.joint_positions_used = True, used.tolist()
         response.message = f"reset: cycle 0, seed {self.sim.seed}"
         self._ahead = False
-        self._start_schedule()
+        if self._started:
+            self._start_schedule()
         self.publish_sensors()
         self._fresh = True
         self._waiting_since = time.monotonic()
