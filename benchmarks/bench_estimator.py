@@ -21,8 +21,8 @@ default estimator's RMS at least 1.5× below finite differences on both signals,
 
 Lost samples (the real-time loop's missed cycles): the default estimator on the sine with
 ``LOST`` of the samples dropped (seeded, gaps of 2–3 periods): RMS error, the full
-(filterpy) steps per lost sample and the CPU per sample, against the same filter that, as
-before, stays in the full recursion until its covariance converges to ``CONVERGED`` again.
+(filterpy) steps per lost sample and the CPU per sample, against the same filter never
+frozen (the full recursion at every sample).
 
 Run: ``python benchmarks/bench_estimator.py``.
 """
@@ -34,7 +34,6 @@ import time
 import numpy as np
 from scipy.ndimage import gaussian_filter1d
 
-import wam_drivers.kalman as kalman_module
 from wam_description.transmission import wam_transmission
 from wam_drivers.kalman import KinematicKalman, quantization_variance, thesis_variance
 from wam_drivers.polynomial_fit import PolynomialFit
@@ -170,9 +169,9 @@ def at_joints(order: int, intensity: float, variance: float):
     return run
 
 
-def lost_samples(return_tolerance: float) -> tuple[float, float, float]:
+def lost_samples(freeze: bool) -> tuple[float, float, float]:
     """The default estimator on the sine with LOST of the samples dropped: (RMS error, full
-    steps per lost sample, CPU µs per sample) with ``RETURN_TOLERANCE`` as given."""
+    steps per lost sample, CPU µs per sample), its gain frozen as the node does or never."""
     t, q, v = motion(step=False)
     rng = np.random.default_rng(0)
     keep = np.ones(len(t), dtype=bool)
@@ -180,18 +179,21 @@ def lost_samples(return_tolerance: float) -> tuple[float, float, float]:
         keep[start : start + rng.integers(1, 3)] = False  # a gap of 2 or 3 periods
     keep[0] = True
     t, z, v = t[keep], measured(q[keep]), v[keep]
-    saved, kalman_module.RETURN_TOLERANCE = kalman_module.RETURN_TOLERANCE, return_tolerance
-    try:
-        estimator = JointVelocityEstimator(wam_transmission(), EstimatorSettings())
-        filter_ = estimator.estimator
-        estimates, full_steps, start = np.empty_like(z), 0, time.process_time()
-        for k in range(len(t)):
-            period = t[k] - t[k - 1] if k else PERIOD
-            estimates[k] = estimator.step(z[k], period)[1]
-            full_steps += t[k] > SKIP and filter_.converged_gain is None
-        cpu = (time.process_time() - start) / len(t)
-    finally:
-        kalman_module.RETURN_TOLERANCE = saved
+    estimator = JointVelocityEstimator(wam_transmission(), EstimatorSettings())
+    filter_ = estimator.estimator
+    if not freeze:
+        s = EstimatorSettings()
+        filter_ = estimator.estimator = KinematicKalman(
+            3, s.intensity, quantization_variance(wam_transmission().radians_per_count),
+            PERIOD, steady_state=False,
+        )  # fmt: skip
+    estimates, full_steps, start = np.empty_like(z), 0, time.process_time()
+    for k in range(len(t)):
+        period = t[k] - t[k - 1] if k else PERIOD
+        was_frozen = filter_.converged_gain is not None
+        estimates[k] = estimator.step(z[k], period)[1]
+        full_steps += t[k] > SKIP and not (was_frozen and filter_.converged_gain is not None)
+    cpu = (time.process_time() - start) / len(t)
     gaps = int(np.sum(np.diff(t[t > SKIP]) > 1.5 * PERIOD))
     return rms(t, estimates, v), full_steps / max(gaps, 1), cpu * 1e6
 
@@ -249,11 +251,11 @@ def main() -> None:
         f"{default.rms_sine / best_sine:.2f}x, step {default.rms_step / best_step:.2f}x"
     )
     print(f"== lost samples: {LOST:.0%} of the sine's samples dropped (gaps of 2-3 periods)")
-    back = lost_samples(kalman_module.RETURN_TOLERANCE)
-    stay = lost_samples(-1.0)
+    back = lost_samples(freeze=True)
+    stay = lost_samples(freeze=False)
     for name, (error, full, cpu) in (
-        (f"back to the steady state (RETURN_TOLERANCE {kalman_module.RETURN_TOLERANCE:g})", back),
-        ("baseline: full recursion until converged again", stay),
+        ("back to the steady state after two exact steps", back),
+        ("baseline: never frozen, the full recursion every sample", stay),
     ):
         print(
             f"  {name:56s} RMS {error:.5f} rad/s, {full:5.1f} full steps per lost sample,"

@@ -198,16 +198,6 @@ def quantized_motion(rng: np.random.Generator, periods: np.ndarray) -> tuple[np.
     return angles, amplitude * 2 * np.pi * frequency * np.cos(arg)
 
 
-def never_frozen_step(monkeypatch, kf: KinematicKalman, m: np.ndarray, period: float):
-    """One step of the full recursion of a filter that never freezes its gain."""
-    monkeypatch.setattr("wam_drivers.kalman.CONVERGED", -1.0)
-    monkeypatch.setattr("wam_drivers.kalman.RETURN_TOLERANCE", -1.0)
-    estimate = kf.step(m, period)
-    monkeypatch.undo()
-    assert kf.converged_gain is None
-    return estimate
-
-
 @pytest.mark.parametrize("order", ORDERS)
 def test_the_converged_gain_gives_the_full_recursions_estimates(order, monkeypatch):
     """Seeded random quantized motions at a constant period: the filter that freezes its
@@ -215,12 +205,13 @@ def test_the_converged_gain_gives_the_full_recursions_estimates(order, monkeypat
     of their range, and the frozen gain is the Riccati equation's steady-state gain."""
     rng = np.random.default_rng(order)
     intensity = [1e3, 1e4, 1e5, 1e6] if order == 3 else [1e1, 1e2, 1e3, 1e4]
-    frozen, full = KinematicKalman(order, intensity, R, T), KinematicKalman(order, intensity, R, T)
+    frozen = KinematicKalman(order, intensity, R, T)
+    full = KinematicKalman(order, intensity, R, T, steady_state=False)
     frozen_steps = 0
     for k, m in enumerate(quantized_motion(rng, np.full(3000, T))[0]):
         x1, v1 = frozen.step(m, T)
         frozen_steps += frozen.converged_gain is not None
-        x2, v2 = never_frozen_step(monkeypatch, full, m, T)
+        x2, v2 = full.step(m, T)
         np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9 * 3.0)
         np.testing.assert_allclose(v1, v2, rtol=0, atol=1e-9 * 30.0, err_msg=f"sample {k}")
     assert frozen_steps > 3000 / 10  # the frozen gain was used (low Q: slow to converge)
@@ -230,33 +221,33 @@ def test_the_converged_gain_gives_the_full_recursions_estimates(order, monkeypat
 
 
 @pytest.mark.parametrize(
-    ("order", "intensity", "lost", "full_steps_per_gap"),
-    [(2, 1e3, 0.005, 4), (2, 1e3, 0.02, 4), (3, 1e5, 0.005, 25), (3, 1e5, 0.02, 25)],
+    ("order", "intensity", "lost"),
+    [(2, 1e3, 0.02), (2, 1e3, 0.1), (3, 1e5, 0.02), (3, 1e5, 0.1)],
 )
-def test_after_lost_samples_the_steady_state_returns(
-    order, intensity, lost, full_steps_per_gap, monkeypatch
-):
-    """Seeded random motions with a fraction ``lost`` of samples lost (gaps of 2 or 3
-    periods): after each gap the filter runs the exact recursion for at most
-    ``full_steps_per_gap`` steps (the never-frozen one's gain takes ~90 to converge for the
-    default filter) and takes the steady state again; its velocities stay those of the
-    never-frozen filter to 0.2 % of their RMS error, which is unchanged to 1e-4."""
+def test_after_lost_samples_the_steady_state_returns(order, intensity, lost, monkeypatch):
+    """Seeded random motions with a fraction ``lost`` of the samples lost (gaps of 2 or 3
+    periods): after each gap the filter runs two exact steps (the gap's and the next) and
+    takes the steady state again (the never-frozen recursion takes ~90 steps for the default
+    filter); its velocity errors against the truth are those of the never-frozen filter:
+    RMS within 1 %, the largest within 2 %."""
     rng = np.random.default_rng(round(lost * 1000) + order)
     periods = np.where(rng.random(20000) < lost, rng.integers(2, 4, 20000) * T, T)
     angles, velocities = quantized_motion(rng, periods)
-    steady, exact = (KinematicKalman(order, [intensity] * 4, R, T) for _ in range(2))
+    steady = KinematicKalman(order, [intensity] * 4, R, T)
+    exact = KinematicKalman(order, [intensity] * 4, R, T, steady_state=False)
     steady_errors, exact_errors, full_steps = [], [], 0
     for k, (period, m, v) in enumerate(zip(periods, angles, velocities, strict=True)):
+        frozen = steady.converged_gain is not None
         steady_errors.append(steady.step(m, period)[1] - v)
-        full_steps += k > 500 and steady.converged_gain is None
-        exact_errors.append(never_frozen_step(monkeypatch, exact, m, period)[1] - v)
+        full_steps += k > 500 and (not frozen or steady.converged_gain is None)
+        exact_errors.append(exact.step(m, period)[1] - v)
     gaps = np.sum(periods[500:] > 1.5 * T)
-    assert gaps > 50
-    assert full_steps <= full_steps_per_gap * gaps
+    assert gaps > 300
+    assert full_steps <= 2 * gaps
     e_steady, e_exact = np.array(steady_errors[500:]), np.array(exact_errors[500:])
     rms_exact = np.sqrt(np.mean(e_exact**2))
-    assert np.sqrt(np.mean(e_steady**2)) == pytest.approx(rms_exact, rel=1e-4)
-    assert np.abs(e_steady - e_exact).max() < 2e-3 * rms_exact
+    assert np.sqrt(np.mean(e_steady**2)) == pytest.approx(rms_exact, rel=0.01)
+    assert np.abs(e_steady).max() <= 1.02 * np.abs(e_exact).max()
 
 
 def test_a_period_change_thaws_the_gain():

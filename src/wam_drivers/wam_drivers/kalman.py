@@ -38,15 +38,17 @@ in a step, the gain is converged and the filter goes on with it, ``x ← F x + K
 per channel, without filterpy's 12 × 12 covariance update (~150 µs a step on the 2-core
 machine, against ~5 µs), until the period changes.
 
-A lost sample (a gap of whole periods) changes the period for one step: the recursion runs
-filterpy's exact step over the gap and then at the period again. Its gain returns towards
-the steady state geometrically, but reaching :data:`CONVERGED` took ~90 full steps for the
-default constant-acceleration filter: 14 ms of CPU over the next 90 cycles per lost sample,
-which under load made the next losses likelier. So once the posterior covariance is back
-within :data:`RETURN_TOLERANCE` of the steady state of that period (~20 steps for the
-default, 3 for the thesis' filter), the filter takes that steady state (gain and covariance)
-again. On seeded motions with 0.5–2 % of the samples lost, its velocities then stay within
-0.2 % of their RMS error of the never-frozen recursion's (``test_drivers_kalman``).
+A lost sample (a gap of whole periods) changes the period for one step. The filter runs
+filterpy's exact step over the gap, and one more at the period, then takes the steady state
+of the nominal period again (its gain and covariance, from the Riccati equation at
+construction: with samples lost every few cycles from the start, the recursion would never
+converge to it). The never-frozen recursion would instead leave the steady state for the ~90
+samples its covariance takes to converge again (order 3), each with the full update: under
+load, one lost sample cost 14 ms of CPU over the next 90 cycles, and lost samples came every
+few cycles, so the filter stayed in the full recursion and kept the loop late. On seeded
+quantized motions with 2–10 % of the samples lost, the velocity errors against the truth are
+those of the never-frozen recursion: RMS within 1 %, the largest within 2 %
+(``test_drivers_kalman``, ``bench_estimator.py``).
 """
 
 from __future__ import annotations
@@ -66,9 +68,6 @@ CONVERGED = 1e-12
 # Periods closer than this (s) share one discretization: stamps are whole nanoseconds, and the
 # difference of two stamps in float seconds carries ~1e-16 s of rounding that must not count.
 PERIOD_RESOLUTION = 1e-9
-# After a gap, the posterior covariance within this (relative, entry by entry) of the steady
-# state it left: the filter takes that steady state again.
-RETURN_TOLERANCE = 1e-3
 
 
 def chain_discretization(order: int, period: float) -> tuple[NDArray, NDArray]:
@@ -115,6 +114,9 @@ class KinematicKalman:
             rad²/s⁵ for order 3).
         measurement_variance: per channel, ``R`` (rad²).
         period: the nominal sample period ``T`` (s); :meth:`step` may pass the actual one.
+        steady_state: go on with the steady state once converged and after gaps (the
+            default); ``False``: filterpy's full recursion at every sample (the reference the
+            tests and ``bench_estimator.py`` compare with, ~150 µs a step).
     """
 
     def __init__(
@@ -123,6 +125,7 @@ class KinematicKalman:
         intensity: ArrayLike,
         measurement_variance: ArrayLike,
         period: float,
+        steady_state: bool = True,
     ) -> None:
         if order not in ORDERS:
             raise ValueError(f"order must be one of {ORDERS}, got {order}")
@@ -143,11 +146,14 @@ class KinematicKalman:
         self._block = ((blocks + rows).ravel(), (blocks + cols).ravel())  # the diagonal blocks
         self.period = math.nan
         self.converged_gain: NDArray | None = None  # K once the recursion converged
-        self._steady: tuple[float, NDArray, NDArray] | None = None  # its (period, K, P)
+        # the steady state (period, K, P) the filter returns to after a gap
+        self._steady: tuple[float, NDArray, NDArray] | None = None
         self._steady_gain = np.zeros((self.channels, order))  # K's per-channel columns
         self._states = np.zeros((self.channels, order))  # x per channel, a view of filter.x
         self._transition = np.eye(order)  # one channel's F at :attr:`period`, transposed
         self.set_period(period)
+        self.steady_state = steady_state
+        self._steady = self._steady_state(period) if steady_state else None
         self.initialized = False
 
     def set_period(self, period: float) -> None:
@@ -161,6 +167,7 @@ class KinematicKalman:
         self.filter.Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
         self.period = period
         self.converged_gain = None
+        self._gap = True  # the next step at the steady state's period takes it again
 
     def initialize(self, positions: ArrayLike, velocities: ArrayLike | None = None) -> None:
         """Start at ``positions`` (and ``velocities``, default 0) with a wide covariance.
@@ -183,7 +190,8 @@ class KinematicKalman:
             P[start : start + self.order, start : start + self.order] = np.diag(spread)
         f.P = P
         self.initialized = True
-        self.converged_gain = self._steady = None
+        self.converged_gain = None
+        self._gap = False  # the start-up transient converges by itself
 
     def reset(self) -> None:
         """The next :meth:`step` re-initializes the filter at its measurement."""
@@ -214,8 +222,8 @@ class KinematicKalman:
 
     def _full_step(self, positions: NDArray) -> None:
         """filterpy's predict and update; the gain is frozen once the posterior covariance
-        stopped changing (:data:`CONVERGED`), or once it is back within
-        :data:`RETURN_TOLERANCE` of the steady state of this period (after a gap)."""
+        stopped changing (:data:`CONVERGED`), or at once at the period of the steady state
+        the filter left for a gap."""
         f = self.filter
         before = f.P
         f.predict()
@@ -223,20 +231,31 @@ class KinematicKalman:
         self._states = f.x.reshape(self.channels, self.order)  # filterpy made a new x
         if self._back_to_steady_state():
             return
-        if np.all(np.abs(f.P - before) <= CONVERGED * np.abs(f.P)):  # entry by entry
+        converged = np.all(np.abs(f.P - before) <= CONVERGED * np.abs(f.P))  # entry by entry
+        if self.steady_state and converged:
             self._steady = (self.period, f.K.copy(), f.P.copy())
             self._freeze(f.K)
 
+    def _steady_state(self, period: float) -> tuple[float, NDArray, NDArray]:
+        """``(period, K, P⁺)`` of the stacked filter's steady state (:func:`steady_state` per
+        channel, block diagonal), known before the recursion converges: lost samples every
+        few cycles would keep it from converging."""
+        f, order = self.filter, self.order
+        gain, covariance = np.zeros((f.dim_x, f.dim_z)), np.zeros((f.dim_x, f.dim_x))
+        for c, (q, r) in enumerate(zip(self.intensity, np.diag(f.R), strict=True)):
+            block = slice(c * order, (c + 1) * order)
+            gain[block, c], covariance[block, block] = steady_state(order, q, r, period)
+        return period, gain, covariance
+
     def _back_to_steady_state(self) -> bool:
-        """After a gap: if the covariance is within :data:`RETURN_TOLERANCE` of the steady
-        state of this period, take that steady state (covariance and gain)."""
+        """After the exact step over a gap and one at the period: take the steady state of
+        the period again (covariance and gain)."""
         steady, f = self._steady, self.filter
-        if steady is None or abs(steady[0] - self.period) > PERIOD_RESOLUTION:
-            return False
-        if not np.all(np.abs(f.P - steady[2]) <= RETURN_TOLERANCE * np.abs(steady[2])):
+        if not self._gap or steady is None or abs(steady[0] - self.period) > PERIOD_RESOLUTION:
             return False
         f.P = steady[2].copy()
         self._freeze(steady[1])
+        self._gap = False
         return True
 
     def _freeze(self, gain: NDArray) -> None:
@@ -247,20 +266,29 @@ class KinematicKalman:
 
     @property
     def gain(self) -> NDArray:
-        """The last update's gain ``K`` (``order·channels × channels``)."""
-        return self.filter.K
+        """The gain ``K`` of the last update (``order·channels × channels``)."""
+        return self.filter.K if self.converged_gain is None else self.converged_gain
+
+
+def steady_state(
+    order: int, intensity: float, measurement_variance: float, period: float
+) -> tuple[NDArray, NDArray]:
+    """Steady state of one channel ``(k, P⁺)``: gain and posterior covariance, from the
+    discrete algebraic Riccati equation (scipy's ``solve_discrete_are``)
+
+    ``P⁻ = F P⁻ Fᵀ − F P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹ H P⁻ Fᵀ + Q_d``, ``k = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹``,
+    ``P⁺ = P⁻ − k H P⁻``.
+    """
+    F, Q1 = chain_discretization(order, period)
+    H = np.zeros((1, order))
+    H[0, 0] = 1.0
+    prior = solve_discrete_are(F.T, H.T, intensity * Q1, np.array([[measurement_variance]]))
+    gain = prior @ H.T / (H @ prior @ H.T + measurement_variance)
+    return gain[:, 0], prior - gain @ H @ prior
 
 
 def steady_state_gain(
     order: int, intensity: float, measurement_variance: float, period: float
 ) -> NDArray:
-    """Steady-state Kalman gain of one channel, from the discrete algebraic Riccati equation.
-
-    ``P⁻ = F P⁻ Fᵀ − F P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹ H P⁻ Fᵀ + Q_d``, ``k = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹``.
-    """
-    F, Q1 = chain_discretization(order, period)
-    Qd = intensity * Q1
-    H = np.zeros((1, order))
-    H[0, 0] = 1.0
-    P = solve_discrete_are(F.T, H.T, Qd, np.array([[measurement_variance]]))
-    return (P @ H.T / (H @ P @ H.T + measurement_variance))[:, 0]
+    """Steady-state Kalman gain of one channel (:func:`steady_state`)."""
+    return steady_state(order, intensity, measurement_variance, period)[0]
