@@ -10,7 +10,11 @@ that would take CPU from the loop):
 * real time (1 kHz on the wall clock): achieved rate, missed cycles (cycles the simulator
   integrated with a command that does not answer them), latency from the simulator sending a
   cycle's sensors to receiving the command computed from them (median of the reported p50,
-  worst reported p99 and max), and CPU per process (utime + stime from /proc).
+  worst reported p99 and max), and CPU per process (utime + stime from /proc);
+* in both, from the driver's own report: the share of cycles in which it applied a command
+  of the controller, and its watchdog trips. A tripped watchdog zeroes the currents and
+  answers every cycle at once, so without this check a loop that lost its controller looked
+  fast (until 2026-12-21 every real-time number here was of such a loop).
 
 It prints the numbers and the ratio of the chosen layout (``loop``) to the alternative as
 measured in the same run. Targets (issue 13, 2 cores): lockstep RTF >= 1.0; real time
@@ -40,6 +44,22 @@ from wam_sim.loop_timing import TIMING_REPORTS
 
 PERIOD = 1e-3
 START_TIMEOUT = 120.0  # s for the loop's first cycle (discovery across the processes)
+
+
+class DriverReports:
+    """The driver's own counters (its "driver" status on /diagnostics), newest last: whether
+    the controller's commands reached the arm (a tripped watchdog answers every cycle with
+    zero currents at once, which would pass for a fast loop)."""
+
+    def __init__(self, node, driver_name: str) -> None:
+        self.title = f"{driver_name}: driver"
+        self.reports: list[tuple[float, dict[str, str]]] = []
+        node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_report, 50)
+
+    def on_report(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == self.title:
+                self.reports.append((time.monotonic(), {kv.key: kv.value for kv in status.values}))
 
 
 class SimReports:
@@ -82,6 +102,7 @@ def measure(
         )
         node = rclpy.create_node("bench_probe", namespace=namespace)
         reports = SimReports(node, f"{namespace}/sim_node")
+        driver = DriverReports(node, f"{namespace}/stg_driver_node")
         executor = EventsExecutor()
         executor.add_node(node)
         try:
@@ -106,7 +127,13 @@ def measure(
     missed = last["stale_command_steps"] - first["stale_command_steps"]
     lat = np.array([[v["latency_p50_ms"], v["latency_p99_ms"], v["latency_max_ms"]]
                     for _, v in in_window[1:]])  # fmt: skip
+    driven = [v for t, v in driver.reports if t >= t0]
+    if len(driven) < 2:
+        raise RuntimeError(f"{layout} {timing}: no driver report in the window")
+    applied = int(driven[-1]["commands_applied"]) - int(driven[0]["commands_applied"])
     return {
+        "commanded_percent": 100.0 * applied / max(steps, 1),
+        "watchdog_trips": int(driven[-1]["watchdog_trips"]),
         "rate": steps / (t_last - t_first),
         "real_time_factor": steps * PERIOD / (t_last - t_first),
         "missed_percent": 100.0 * missed / max(steps, 1),
@@ -128,7 +155,9 @@ def report(name: str, r: dict) -> None:
     print(
         f"{name:>28}: {r['rate']:7.0f} cycles/s (RTF {r['real_time_factor']:.2f}), "
         f"missed {r['missed_percent']:.2f} %, sensors->command p50/p99/max "
-        f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; CPU {cpu}"
+        f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; controller's commands applied in "
+        f"{r['commanded_percent']:.1f} % of the cycles, watchdog trips {r['watchdog_trips']}; "
+        f"CPU {cpu}"
     )
 
 
@@ -144,10 +173,11 @@ def print_targets(results: dict, layout: str) -> None:
                 print("  real time with SCHED_FIFO: not run (README: real-time priority)")
             continue
         p99 = r["latency_ms"][1]
+        closed = "" if r["watchdog_trips"] == 0 else " NOT A CLOSED LOOP: the watchdog tripped"
         print(
             f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
             f"(>= 999), missed {r['missed_percent']:.2f} % (<= {missed}), p99 {p99:.2f} ms "
-            f"(<= {p99_target})"
+            f"(<= {p99_target}){closed}"
         )
 
 

@@ -25,6 +25,8 @@ from typing import Any
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.logging import LoggingSeverity
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -87,6 +89,37 @@ _PARAMETER_SERVICES = (
     "set_parameters",
     "set_parameters_atomically",
 )
+
+
+class LoopLogger:
+    """A node's logger for the processes of the 1 kHz loop: rcutils logging (console and
+    /rosout, the node's logger name and level) without rclpy's caller lookup.
+
+    ``Node.get_logger().info(...)`` finds its caller through ``inspect.getframeinfo`` and
+    ``realpath`` on every call: 2.4–3.7 ms a call measured here (the first one 100 ms), so
+    one warning made the loop miss 3 cycles, and the driver's first missed-cycle warnings
+    tripped its watchdog. This passes the caller's function, file and line from its frame
+    to the same rcutils call rclpy makes (``rclpy_logging_rcutils_log``).
+    """
+
+    def __init__(self, node: Node) -> None:
+        self.name = node.get_logger().name
+
+    def _log(self, severity: LoggingSeverity, message: str) -> None:
+        caller = sys._getframe(2)
+        _rclpy.rclpy_logging_rcutils_log(
+            severity, self.name, message, caller.f_code.co_name, caller.f_code.co_filename,
+            caller.f_lineno,
+        )  # fmt: skip
+
+    def info(self, message: str) -> None:
+        self._log(LoggingSeverity.INFO, message)
+
+    def warning(self, message: str) -> None:
+        self._log(LoggingSeverity.WARN, message)
+
+    def error(self, message: str) -> None:
+        self._log(LoggingSeverity.ERROR, message)
 
 
 class LogThrottle:

@@ -59,6 +59,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import (
     LOOP_PUBLISHED,
     LogThrottle,
+    LoopLogger,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -159,6 +160,7 @@ def _set_wrench(wrench: Wrench, values: np.ndarray) -> None:
 class Jr3Node(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.rejections = RejectionCounter()
         self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.status = {
@@ -210,14 +212,14 @@ class Jr3Node(Node):
         )
         if self.calibration_path.exists():
             calibration = calibration_file.load(self.calibration_path, payload)  # InputError
-            self.get_logger().info(
+            self.log.info(
                 f"{CALIBRATION_LOADED} {self.calibration_path}: m = {calibration.mass:.4f} "
                 f"kg, m·CoM = {np.round(calibration.mass_com, 6).tolist()} kg·m, "
                 f"bias = {np.round(calibration.bias, 4).tolist()}"
             )
         else:
             calibration = self.defaults
-            self.get_logger().warning(
+            self.log.warning(
                 f"{NO_CALIBRATION} {self.calibration_path}: using the default payload and "
                 "bias parameters (the bias is not compensated); call wam/ft/calibrate"
             )
@@ -251,7 +253,7 @@ class Jr3Node(Node):
     def reject(self, kind: str, err: InputError) -> None:
         total = self.rejections.count(kind)
         if self.reject_log():
-            self.get_logger().warning(f"rejected {kind} ({total} so far): {err}")
+            self.log.warning(f"rejected {kind} ({total} so far): {err}")
 
     def on_joint_states(self, msg: Any) -> None:
         try:
@@ -344,7 +346,7 @@ class Jr3Node(Node):
         calibrator = PayloadCalibrator(
             self.noise_std, float(s["max_condition"]), float(s["max_normalized_residual"])
         )
-        self.get_logger().info(
+        self.log.info(
             f"calibrating: collecting {min_samples} readings at rest (timeout {timeout:g} s)"
         )
         with self._collection:
@@ -367,7 +369,7 @@ class Jr3Node(Node):
             result = calibrator.result(min_samples)
         except CalibrationError as err:
             response.message = f"calibration failed: {err}"
-            self.get_logger().error(response.message)
+            self.log.error(response.message)
             return response
         c = result.calibration
         try:
@@ -388,7 +390,7 @@ class Jr3Node(Node):
             f"{result.samples} readings at rest, residual {result.normalized_residual:.2f} "
             f"sigma, condition {result.condition_number:.3g}; {saved}"
         )
-        self.get_logger().info(response.message)
+        self.log.info(response.message)
         return response
 
 

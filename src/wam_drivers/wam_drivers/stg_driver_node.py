@@ -66,6 +66,7 @@ from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
     LogThrottle,
+    LoopLogger,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -158,6 +159,7 @@ LEVELS = {
 class StgDriverNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.rejections = RejectionCounter()
         self.missed_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.late_log = LogThrottle()  # 1 kHz path: at most one warning a second
@@ -179,7 +181,7 @@ class StgDriverNode(Node):
         self._reported_misses = 0
         self.publish_output_state()
         log_interfaces(self)
-        self.get_logger().info(
+        self.log.info(
             f"{p['backend']} ServoToGo Model {self.driver.card.model} at "
             f"{p['card_base_address']:#x}; the first sample is taken as the home pose "
             f"{list(p['home_positions'])} rad; outputs {self.driver.safety.state.value}, "
@@ -212,14 +214,14 @@ class StgDriverNode(Node):
             table = ripple.load(Path(path), len(t.current_limit), t.counts_per_revolution)
         except InputError as err:
             total = self.rejections.count("ripple_table_file")
-            self.get_logger().error(
+            self.log.error(
                 f"ripple compensation off: {err} (rejected ripple_table_file, {total} so far)"
             )
             self.status["ripple_compensation"] = f"off (rejected {path})"
             return
         self.driver.ripple = table
         self.status["ripple_compensation"] = path
-        self.get_logger().info(
+        self.log.info(
             f"ripple compensation on: {path} ({table.metadata.get('method')} method, "
             f"{table.metadata.get('date')})"
         )
@@ -305,23 +307,23 @@ class StgDriverNode(Node):
         if misses != self._reported_misses:
             self._reported_misses = misses
             if self.missed_log():
-                self.get_logger().warning(f"missed cycle ({misses} so far): {safety.last_miss}")
+                self.log.warning(f"missed cycle ({misses} so far): {safety.last_miss}")
         if safety.state is self._reported_state:
             return
         if safety.state is OutputState.WATCHDOG_FAULT:
-            self.get_logger().error(f"watchdog tripped: {safety.fault}; currents zeroed")
+            self.log.error(f"watchdog tripped: {safety.fault}; currents zeroed")
         self.publish_output_state()
 
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
-        self.get_logger().warning(f"rejected {kind} ({total} so far): {message}")
+        self.log.warning(f"rejected {kind} ({total} so far): {message}")
 
     def reject_late(self, err: StaleCommandError) -> None:
         """A late answer: counted, logged at most once a second (under load one comes every
         cycle)."""
         total = self.rejections.count("joint_torque_command")
         if self.late_log():
-            self.get_logger().warning(f"rejected joint_torque_command ({total} so far): {err}")
+            self.log.warning(f"rejected joint_torque_command ({total} so far): {err}")
 
     # --- cycles --------------------------------------------------------------------------
     def stamp(self, cycle: int) -> Time:
@@ -416,7 +418,7 @@ class StgDriverNode(Node):
         message = self.driver.safety.enable(bool(request.data))
         if not request.data and self.driver.outputs_off():
             self.answer()
-        self.get_logger().info(message)
+        self.log.info(message)
         self.publish_output_state()
         response.success, response.message = True, message
         return response
@@ -425,7 +427,7 @@ class StgDriverNode(Node):
         message = self.driver.safety.emergency_stop("service wam/driver/emergency_stop")
         if self.driver.outputs_off():
             self.answer()
-        self.get_logger().error(message)
+        self.log.error(message)
         response.success, response.message = True, message
         return response
 

@@ -29,6 +29,7 @@ from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LOOP_PUBLISHED,
     LogThrottle,
+    LoopLogger,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -107,6 +108,7 @@ NO_EFFORT = np.full(len(names.JOINT_NAMES), np.nan)  # the input had none: unkno
 class VelocityEstimatorNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.rejections = RejectionCounter()
         self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.status = {"estimates": 0, "restarts": 0, "duplicates": 0}
@@ -130,7 +132,7 @@ class VelocityEstimatorNode(Node):
             {"velocity estimation": self.status},
         )
         log_interfaces(self)
-        self.get_logger().info(
+        self.log.info(
             f"estimator {self.estimator.settings.estimator}, per motor, filters before the "
             "J2/J3 differential"
         )
@@ -146,7 +148,7 @@ class VelocityEstimatorNode(Node):
     def reject(self, err: InputError) -> None:
         total = self.rejections.count("joint_states")
         if self.reject_log():
-            self.get_logger().warning(f"rejected joint_states ({total} so far): {err}")
+            self.log.warning(f"rejected joint_states ({total} so far): {err}")
 
     def on_joint_states(self, msg: JointState) -> None:
         try:

@@ -63,6 +63,7 @@ from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
     LogThrottle,
+    LoopLogger,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -191,6 +192,7 @@ class ActiveGoal:
 class ControllerNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.rejections = RejectionCounter()
         self.reject_log = LogThrottle()  # 1 kHz path: at most one warning a second
         self.controller: HybridController | None = None
@@ -248,7 +250,7 @@ class ControllerNode(Node):
             self, self.rejections, float(p["diagnostics_period"]), {"controller": self.status}
         )
         log_interfaces(self, actions=(names.EXECUTE_HYBRID_TRAJECTORY_ACTION,))
-        self.get_logger().info(f"law {p['law']}, payload {p['payload']}, holding until a goal")
+        self.log.info(f"law {p['law']}, payload {p['payload']}, holding until a goal")
 
     # --- parameters ----------------------------------------------------------------------
     def _apply(self, values: dict[str, Any]) -> None:
@@ -267,7 +269,7 @@ class ControllerNode(Node):
     def reject(self, kind: str, err: InputError) -> None:
         self.rejections.count(kind)
         if self.reject_log():
-            self.get_logger().warning(f"rejected {kind}: {err}")
+            self.log.warning(f"rejected {kind}: {err}")
 
     # --- inputs ---------------------------------------------------------------------------
     def _cycle(self, stamp: Any) -> tuple[float, int]:
@@ -319,7 +321,7 @@ class ControllerNode(Node):
                     ),
                 )
                 return
-            self.get_logger().info(f"state time went back to cycle {cycle}: restarted source")
+            self.log.info(f"state time went back to cycle {cycle}: restarted source")
         self.q, self.v, self.state_cycle, self.state_wall = q, v, cycle, time.monotonic()
         state = StateSample(q, v, t, cycle, msg.header.stamp, self.state_wall)
         if self.waiting is not None:  # a newer state before the wrench: it is over a cycle late
@@ -347,7 +349,7 @@ class ControllerNode(Node):
             return
         self.status["wrench_wait_timeouts"] += 1
         self.wrench_late = True
-        self.get_logger().warning(
+        self.log.warning(
             f"no contact wrench of cycle {state.cycle} within {self.wrench_wait} s "
             f"(newest: cycle {self.wrench_cycle}); answering with the newest"
         )
@@ -422,16 +424,16 @@ class ControllerNode(Node):
         self.status[f"goals_{status}"] += 1
         # one call site per severity: rclpy refuses a call site whose severity changes
         if status == "succeeded":
-            self.get_logger().info(f"goal {status}: {message}")
+            self.log.info(f"goal {status}: {message}")
         else:
-            self.get_logger().warning(f"goal {status}: {message}")
+            self.log.warning(f"goal {status}: {message}")
         active.done.set_result((status, self._result(status == "succeeded", message)))
 
     def on_outputs(self, msg: Bool) -> None:
         """The driver's outputs went on or off (published at each change and periodically)."""
         if bool(msg.data) == self.controller.outputs_enabled:
             return
-        self.get_logger().info(f"driver outputs {'enabled' if msg.data else 'off'}")
+        self.log.info(f"driver outputs {'enabled' if msg.data else 'off'}")
         if self.controller.set_outputs(msg.data):
             self._finish("aborted", "driver outputs off; holding the pose")
 
@@ -473,7 +475,7 @@ class ControllerNode(Node):
         self.controller.start(goal)
         active = self.active = ActiveGoal(handle)
         self.goal_wall = time.monotonic()
-        self.get_logger().info(
+        self.log.info(
             f"executing {len(goal.times)} points over {goal.duration:.3f} s "
             f"({'free motion' if goal.contacts is None else 'contact'})"
         )

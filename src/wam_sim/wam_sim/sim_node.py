@@ -78,6 +78,7 @@ from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
+    LoopLogger,
     log_interfaces,
     loop_received,
     publish_rejections_periodically,
@@ -294,6 +295,7 @@ def transform_message(transform: LinkTransform, stamp: Time) -> TransformStamped
 class SimNode(Node):
     def __init__(self) -> None:
         super().__init__(NODE_NAME)
+        self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.sim: Simulator | None = None
         self.watchdog_timer = self.diagnostics_timer = None
         self.rejections = RejectionCounter()
@@ -332,7 +334,7 @@ class SimNode(Node):
         if not (self.lockstep or self.warmup_cycles):
             self._start_schedule()
         self.publish_sensors()
-        self.get_logger().info(
+        self.log.info(
             f"{p['timing_mode']} simulation of the WAM with the {self.sim.config.payload}, "
             f"T = {period * 1e3:g} ms, {self._timing_note()}"
         )
@@ -525,7 +527,7 @@ class SimNode(Node):
             return self.sim.step(currents)
         except FloatingPointError as err:
             self.timing["divergence_resets"] += 1
-            self.get_logger().error(
+            self.log.error(
                 f"{err}; resetting to initial_positions "
                 f"({self.timing['divergence_resets']} divergence resets so far)"
             )
@@ -544,7 +546,7 @@ class SimNode(Node):
 
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
-        self.get_logger().warning(f"rejected {kind} ({total} so far): {message}")
+        self.log.warning(f"rejected {kind} ({total} so far): {message}")
 
     def on_command(self, msg: Any) -> None:
         try:
@@ -563,12 +565,14 @@ class SimNode(Node):
         if 0 <= self.released - msg.cycle < SENT_KEPT:
             self.latency.add(time.monotonic() - self._sent[msg.cycle % SENT_KEPT])
         if waits:
-            self.advance(currents)
-            if not self.lockstep and self.sim.cycle >= self.warmup_cycles:
-                self._start_schedule()
-                self.get_logger().info(
-                    f"real-time schedule started after {self.sim.cycle} lockstep warm-up cycles"
+            starts = not self.lockstep and self.sim.cycle + 1 >= self.warmup_cycles
+            if starts:  # logged first: a first log call reads source files for milliseconds
+                self.log.info(
+                    f"real-time schedule starts after {self.warmup_cycles} lockstep warm-up cycles"
                 )
+            self.advance(currents)
+            if starts:
+                self._start_schedule()
         elif msg.cycle == self.sim.cycle and not self._ahead:
             # the answer came before the deadline: integrate now, release at the deadline
             truth = self.integrate(currents)
