@@ -31,6 +31,8 @@ LATCHED = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
 ARGS = ()  # the default lockstep waits indefinitely: without a command nothing moves
+# real time with the schedule started at start-up (no lockstep warm-up): a test drives it
+REAL_TIME_AT_ONCE = ("--ros-args", "-p", "timing_mode:=real_time", "-p", "warmup_cycles:=0")
 
 
 def spin_until(node, done: Callable[[], bool], timeout: float = 20.0) -> None:
@@ -358,15 +360,7 @@ def test_real_time_runs_on_absolute_deadlines(start_node, ros_node):
     """The schedule follows the wall clock and every lost period is counted: elapsed periods
     track wall time, lost periods = elapsed periods − cycles (whatever the CPU load; whether
     the node keeps up at 1 kHz is benchmarks/bench_sim.py's measurement)."""
-    node = start_node(
-        "wam_sim",
-        "sim_node",
-        "--ros-args",
-        "-p",
-        "timing_mode:=real_time",
-        "-p",
-        "warmup_cycles:=0",
-    )
+    node = start_node("wam_sim", "sim_node", *REAL_TIME_AT_ONCE)
     clock: list[tuple[float, float]] = []
     timing: list[tuple[float, dict[str, int]]] = []
 
@@ -396,15 +390,7 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     """Real time: a cycle integrated with a command that does not answer it is a missed cycle
     (a stale-command step) and /diagnostics reports the sensors-to-answer latency. Unanswered,
     every cycle is missed; answered by the test's controller, not all are."""
-    start_node(
-        "wam_sim",
-        "sim_node",
-        "--ros-args",
-        "-p",
-        "timing_mode:=real_time",
-        "-p",
-        "warmup_cycles:=0",
-    )
+    start_node("wam_sim", "sim_node", *REAL_TIME_AT_ONCE)
     loop = Lockstep(ros_node)
     loop.answer = False
     latency: dict[str, float] = {}
@@ -451,15 +437,7 @@ def test_real_time_warms_up_in_lockstep_then_follows_the_wall_clock(start_node, 
 
 
 def test_real_time_sigint_exits_cleanly(start_node, ros_node):
-    node = start_node(
-        "wam_sim",
-        "sim_node",
-        "--ros-args",
-        "-p",
-        "timing_mode:=real_time",
-        "-p",
-        "warmup_cycles:=0",
-    )
+    node = start_node("wam_sim", "sim_node", *REAL_TIME_AT_ONCE)
     seen = Watcher(ros_node)
     spin_until(ros_node, lambda: len(seen.cycles) >= 10 and max(seen.cycles) >= 200)
     code = node.stop()
