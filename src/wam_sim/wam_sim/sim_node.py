@@ -121,7 +121,7 @@ PARAMETERS: dict[str, Spec] = {
     ),
     "timing_mode": Spec(
         "lockstep (cycle k integrated when its command arrives) or real_time (absolute "
-        "wall-clock deadlines)." + FIXED,
+        "wall-clock deadlines, after warmup_cycles in lockstep)." + FIXED,
         choices=TIMING_MODES,
         read_only=True,
     ),
