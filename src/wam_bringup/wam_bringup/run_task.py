@@ -416,7 +416,14 @@ class MainJob:
             "executed_cycles": result.executed_cycles,
         }
         if not result.success:
-            raise RuntimeError(f"'{segment.name}' failed: {result.message}")
+            hint = ""
+            if self.args.timing_mode == "real_time" and "driver outputs off" in result.message:
+                hint = (
+                    " (in real time: the driver's watchdog zeroes the currents when the loop "
+                    "misses watchdog_cycles cycles in a row; on a loaded machine the Python "
+                    "loop can: README, process layout)"
+                )
+            raise RuntimeError(f"'{segment.name}' failed: {result.message}{hint}")
 
     def finish(self, completed: bool) -> dict[str, Any]:
         if self.client is not None:
