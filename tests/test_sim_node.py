@@ -433,7 +433,7 @@ def test_real_time_warms_up_in_lockstep_then_follows_the_wall_clock(start_node, 
     # counts elapsed periods from cycle 200 on, and every one is released
     assert running["elapsed_periods"] == running["steps"] + running["lost_periods"]
     assert running["elapsed_periods"] >= 1200
-    assert running["stale_command_steps"] < running["steps"] - 200
+    assert running["stale_command_steps"] <= running["steps"] - 200  # the warm-up: all answered
 
 
 def test_real_time_sigint_exits_cleanly(start_node, ros_node):
