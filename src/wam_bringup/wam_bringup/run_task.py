@@ -356,10 +356,8 @@ class MainJob:
         probe and sensor bias (:func:`wam_sim.sensors.exact_calibration`), written to the run
         folder for ``--calibration exact``: runs whose numbers must not depend on a
         calibration (``compare_laws``)."""
-        bias = sim.parameter("sensor_bias")  # a --sim-param override is a string
-        bias = yaml.safe_load(bias) if isinstance(bias, str) else bias
         payload = self.scenario.payload
-        mass, mass_com, bias = exact_calibration(payload, bias)
+        mass, mass_com, bias = exact_calibration(payload, sim.parameter("sensor_bias"))
         path = self.run_dir / f"jr3_calibration_{payload}_exact.yaml"
         source = {"source": "sim_node's probe and sensor_bias (run_task --calibration exact)"}
         calibration_file.write(path, PayloadCalibration(mass, mass_com, bias), payload, source)

@@ -123,12 +123,12 @@ class LoopLogger:
 
 
 class LogThrottle:
-    """True at most once per ``period`` s: guards a log call on a 1 kHz path.
+    """True at most once per ``period`` s: guards a log call on a 1 kHz path, where under
+    load the same warning comes every cycle. Ask it first: ``if self.late_log(): log(...)``.
 
-    rclpy's own ``throttle_duration_sec`` identifies its caller through ``inspect`` (source
-    files, ``realpath``) on every call, also when it then drops the message: ~0.1 ms a call.
-    Under load a late command came every cycle, and those throttled warnings took half of
-    the loop's CPU, which kept it late. Ask this first: ``if self.late_log(): log(...)``.
+    rclpy's own ``throttle_duration_sec`` finds its caller (as :class:`LoopLogger`
+    explains) on every call, also when it then drops the message: those throttled warnings
+    took half of the loop's CPU under load, which kept it late.
     """
 
     def __init__(self, period: float = 1.0) -> None:

@@ -146,13 +146,12 @@ class KinematicKalman:
         self._block = ((blocks + rows).ravel(), (blocks + cols).ravel())  # the diagonal blocks
         self.period = math.nan
         self.converged_gain: NDArray | None = None  # K once the recursion converged
-        # the steady state (period, K, P) the filter returns to after a gap
-        self._steady: tuple[float, NDArray, NDArray] | None = None
         self._steady_gain = np.zeros((self.channels, order))  # K's per-channel columns
         self._states = np.zeros((self.channels, order))  # x per channel, a view of filter.x
         self._transition = np.eye(order)  # one channel's F at :attr:`period`, transposed
         self.set_period(period)
         self.steady_state = steady_state
+        # the steady state (period, K, P) the filter returns to after a gap
         self._steady = self._steady_state(period) if steady_state else None
         self.initialized = False
 

@@ -314,16 +314,11 @@ class StgDriverNode(Node):
             self.log.error(f"watchdog tripped: {safety.fault}; currents zeroed")
         self.publish_output_state()
 
-    def reject(self, kind: str, message: str) -> None:
+    def reject(self, kind: str, message: str, throttle: LogThrottle | None = None) -> None:
+        """Count and log a rejection; with ``throttle``, log only when it lets one through."""
         total = self.rejections.count(kind)
-        self.log.warning(f"rejected {kind} ({total} so far): {message}")
-
-    def reject_late(self, err: StaleCommandError) -> None:
-        """A late answer: counted, logged at most once a second (under load one comes every
-        cycle)."""
-        total = self.rejections.count("joint_torque_command")
-        if self.late_log():
-            self.log.warning(f"rejected joint_torque_command ({total} so far): {err}")
+        if throttle is None or throttle():
+            self.log.warning(f"rejected {kind} ({total} so far): {message}")
 
     # --- cycles --------------------------------------------------------------------------
     def stamp(self, cycle: int) -> Time:
@@ -396,8 +391,8 @@ class StgDriverNode(Node):
         was_answered = driver.answered
         try:
             applied = driver.command(msg.cycle, msg.effort)
-        except StaleCommandError as err:
-            self.reject_late(err)
+        except StaleCommandError as err:  # a late answer: under load one every cycle
+            self.reject("joint_torque_command", str(err), self.late_log)
             applied = False
         except InputError as err:
             self.reject("joint_torque_command", str(err))

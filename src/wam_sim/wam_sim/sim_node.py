@@ -428,9 +428,9 @@ class SimNode(Node):
             diagnostics_period,
             {TIMING_REPORT: self.timing, LATENCY_REPORT: self.latency.summary},
         )
-        if self.lockstep:
+        if self.lockstep or self.warmup_cycles:  # cycles that wait for their commands
             self.watchdog_timer = self.create_timer(self.resend_period, self.on_watchdog)
-        else:
+        if not self.lockstep:
             self.create_timer(self.sim.config.period, self.on_tick)
 
     def _publish_latched(self, urdf: str) -> None:
@@ -585,10 +585,11 @@ class SimNode(Node):
         return self.sim.cycle - self._ahead
 
     def on_watchdog(self) -> None:
-        """Lockstep, every resend_period: resend the sensors if no new cycle went out since
-        the last tick (so an idle wait resends at exactly resend_period); with a command
-        timeout, integrate with the held command once it passed."""
-        if not self.context.ok():
+        """Lockstep (and the real-time warm-up), every resend_period: resend the sensors if
+        no new cycle went out since the last tick (so an idle wait resends at exactly
+        resend_period); with a command timeout, integrate with the held command once it
+        passed."""
+        if not self.context.ok() or self._started:
             return
         if self._fresh:
             self._fresh = False
@@ -601,14 +602,6 @@ class SimNode(Node):
         self.timing["waits"] += 1
         self.publish_sensors()
 
-    def _resend_while_waiting(self) -> None:
-        """Real time, warming up: the sensors of the waiting cycle every resend_period."""
-        now = time.monotonic()
-        if now - self._waiting_since >= self.resend_period:
-            self.timing["waits"] += 1
-            self._waiting_since = now
-            self.publish_sensors()
-
     def _start_schedule(self) -> None:
         """Real time: from now on cycle k is due at ``t₀ + (k + 1) T``, the current cycle one
         period from now."""
@@ -617,10 +610,7 @@ class SimNode(Node):
 
     def on_tick(self) -> None:
         """Real time: integrate every cycle whose deadline passed (at most MAX_CATCH_UP)."""
-        if not self.context.ok():
-            return
-        if not self._started:
-            self._resend_while_waiting()
+        if not (self._started and self.context.ok()):  # (warming up: on_watchdog resends)
             return
         due = int((time.monotonic() - self._t0) / self.sim.config.period)
         first = self.released
