@@ -349,6 +349,8 @@ def test_bad_parameters_stop_with_one_line(run_executable):
         "encoder_offsets:=[1, 2]",
         "model_mismatch.link_mass_scale:=[1.0, 0.0, 1.0, 1.0]",
         "command_timeout:=-1.0",
+        "warmup_cycles:=-1",
+        "warmup_cycles:=1.5",
     ):
         result = run_executable("wam_sim", "sim_node", "--ros-args", "-p", bad, timeout=60.0)
         assert result.returncode != 0, bad
