@@ -18,6 +18,7 @@ import sys
 from rclpy.experimental import EventsExecutor
 from rclpy.utilities import remove_ros_args
 
+from wam_description import intra_process
 from wam_description.node_support import run_node
 
 
@@ -36,4 +37,5 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--nodes", nargs="+", required=True, metavar="MODULE:CLASS")
     args = parser.parse_args(remove_ros_args(sys.argv)[1:])
+    intra_process.enable()
     run_node(*(node_class(spec) for spec in args.nodes), executor_factory=EventsExecutor)

@@ -41,6 +41,8 @@ from rosidl_parser.definition import (
     NamespacedType,
 )
 
+from wam_description import intra_process
+
 # rosidl basic types with a fixed-size little-endian encoding (the CDR_LE encapsulation): the
 # numpy dtype and the struct code of each
 DTYPES = {
@@ -298,8 +300,16 @@ class LayoutWriter:
 def subscribe(node: Any, layout: FixedLayout, topic: str, callback: Callable[[Any], None],
               qos: Any) -> Any:  # fmt: skip
     """A raw subscription of ``node`` to ``topic`` whose callback gets
-    :meth:`FixedLayout.read` of each message."""
+    :meth:`FixedLayout.read` of each message (in-process from a publisher of the same
+    process under :mod:`wam_description.intra_process`)."""
     read = layout.read
-    return node.create_subscription(
-        layout.msg_type, topic, lambda data: callback(read(data)), qos, raw=True
-    )
+
+    def deliver(data: bytes) -> None:
+        callback(read(data))
+
+    def create() -> Any:
+        return node.create_subscription(
+            layout.msg_type, topic, intra_process.dispatched(deliver), qos, raw=True
+        )
+
+    return intra_process.subscription(node, topic, deliver, create)

@@ -34,6 +34,7 @@ from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
 
+from wam_description import intra_process
 from wam_description.names import DIAGNOSTICS_TOPIC
 from wam_description.rejections import InputError, RejectionCounter
 
@@ -188,6 +189,9 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         except InputError as err:  # bad parameters: one clear line, no traceback
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
+        in_process = intra_process.connect()
+        if in_process:
+            nodes[0].get_logger().info(f"delivered in-process: {', '.join(in_process)}")
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)

@@ -53,7 +53,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
@@ -230,9 +230,9 @@ class Jr3Node(Node):
         self.compensated = self.compensated_out.block("wrench.force.x", 6)
         self.contact_out = loop_messages.wrench(names.BASE_FRAME).writer()
         self.contact = self.contact_out.block("wrench.force.x", 6)
-        pub = self.create_publisher
-        self.compensated_pub = pub(WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
-        self.contact_pub = pub(WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
+        pub = intra_process.publisher
+        self.compensated_pub = pub(self, WrenchStamped, names.FT_COMPENSATED_TOPIC, PUBLISHED)
+        self.contact_pub = pub(self, WrenchStamped, names.FT_CONTACT_WRENCH_TOPIC, PUBLISHED)
         subscribe(
             self, loop_messages.wrench(names.SENSOR_FRAME), names.FT_RAW_TOPIC, self.on_raw,
             RECEIVED,

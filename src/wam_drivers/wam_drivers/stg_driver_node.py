@@ -59,7 +59,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
@@ -260,7 +260,9 @@ class StgDriverNode(Node):
 
     def _make_interfaces(self, diagnostics_period: float) -> None:
         pub = self.create_publisher
-        self.state_pub = pub(JointState, names.JOINT_STATES_TOPIC, PUBLISHED)
+        self.state_pub = intra_process.publisher(
+            self, JointState, names.JOINT_STATES_TOPIC, PUBLISHED
+        )
         self.diagnostics_pub = pub(DiagnosticArray, names.DIAGNOSTICS_TOPIC, 10)
         self.outputs_pub = pub(Bool, names.DRIVER_OUTPUTS_ENABLED_TOPIC, LATCHED)
         subscribe(
@@ -274,8 +276,8 @@ class StgDriverNode(Node):
         )
         self.create_timer(diagnostics_period, self.publish_output_state)
         if self.simulated:
-            self.current_pub = pub(
-                MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, PUBLISHED
+            self.current_pub = intra_process.publisher(
+                self, MotorCurrentCommand, names.MOTOR_CURRENT_COMMAND_TOPIC, PUBLISHED
             )
             subscribe(
                 self, loop_messages.encoder_counts(), names.ENCODER_COUNTS_TOPIC,

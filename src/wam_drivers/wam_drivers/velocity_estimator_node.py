@@ -24,7 +24,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LOOP_PUBLISHED,
@@ -120,7 +120,9 @@ class VelocityEstimatorNode(Node):
             self, PACKAGE, NODE_NAME, PARAMETERS, self._apply_parameters, self.rejections
         )
         self.out = loop_messages.joint_states_full().writer()
-        self.pub = self.create_publisher(JointState, names.JOINT_STATES_ESTIMATED_TOPIC, PUBLISHED)
+        self.pub = intra_process.publisher(
+            self, JointState, names.JOINT_STATES_ESTIMATED_TOPIC, PUBLISHED
+        )
         subscribe(
             self, loop_messages.joint_states(), names.JOINT_STATES_TOPIC, self.on_joint_states,
             RECEIVED,

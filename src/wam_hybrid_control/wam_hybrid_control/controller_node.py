@@ -56,7 +56,7 @@ from rclpy.node import Node
 from rclpy.task import Future
 from std_msgs.msg import Bool
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
@@ -217,13 +217,13 @@ class ControllerNode(Node):
         }
         self.command = loop_messages.joint_torque_command().writer()
         self.command_sent: tuple[int, bytes] | None = None  # the last command: cycle, bytes
-        self.pub = self.create_publisher(
-            JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
+        self.pub = intra_process.publisher(
+            self, JointTorqueCommand, names.JOINT_TORQUE_COMMAND_TOPIC, PUBLISHED
         )
         self.reference = loop_messages.hybrid_reference().writer()
         self.reference_wrench = self.reference.block("wrench.force.x", 6)
-        self.reference_pub = self.create_publisher(
-            HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
+        self.reference_pub = intra_process.publisher(
+            self, HybridReference, names.HYBRID_REFERENCE_TOPIC, PUBLISHED
         )
         subscribe(
             self, loop_messages.joint_states_full(), names.JOINT_STATES_ESTIMATED_TOPIC,

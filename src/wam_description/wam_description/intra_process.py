@@ -1,0 +1,159 @@
+"""Intra-process delivery of serialized messages between the nodes of one process.
+
+rclcpp's intra-process communication, for rclpy (which has none): when several nodes share a
+process (``wam_bringup node_container``, like a component container), a message one of them
+publishes on a topic another of them subscribes to is handed to the subscriber's callback
+in the process, without Fast DDS' intra-process path and the executor's take and dispatch,
+which cost ~40 µs of CPU per message here (README: process layout). The publication over DDS
+still happens, so every other process (recorders, ``ros2 topic echo``, the simulator) sees
+every message exactly as before.
+
+Semantics, as rclcpp's with intra-process communication on:
+
+* a subscription (through :func:`wam_description.fixed_layout.subscribe`) to a topic that a
+  node of the process publishes (through :func:`publisher`) takes that node's messages
+  in-process and creates no DDS reader: messages other processes publish on that topic do
+  not reach it (each loop topic has one publisher), and ``ros2 topic info`` does not list it;
+* every other subscription is a DDS subscription as without intra-process delivery;
+* deliveries are queued and run in order after the callback that published returns (so no
+  callback runs inside another), or at once when a timer or service callback published.
+
+Intra-process delivery is off unless :func:`enable` is called before the nodes are made; it
+matches publishers and subscriptions once every node exists (:func:`connect`, called by
+``node_support.run_node``).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from rclpy.serialization import serialize_message
+
+Callback = Callable[[bytes], None]
+
+
+class IntraPublisher:
+    """A DDS publisher that also hands each message to the process' subscribers of its
+    topic (:attr:`local`, set by :func:`connect`). Other attributes are the publisher's."""
+
+    def __init__(self, publisher: Any) -> None:
+        self.publisher = publisher
+        self.local: list[Callback] = []
+
+    def publish(self, msg: Any) -> None:
+        self.publisher.publish(msg)
+        if self.local:
+            _deliver(self.local, msg if isinstance(msg, bytes) else serialize_message(msg))
+
+    def get_subscription_count(self) -> int:
+        return self.publisher.get_subscription_count() + len(self.local)
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.publisher, name)
+
+
+class _Registry:
+    """The process' intra-process publishers, subscriptions not yet matched, and queue."""
+
+    def __init__(self) -> None:
+        self.enabled = False
+        self.connected = False
+        self.dispatching = False
+        self.queue: deque[tuple[Callback, bytes]] = deque()
+        self.publishers: dict[str, list[IntraPublisher]] = {}
+        self.pending: list[tuple[Callable[[], Any], str, Callback]] = []
+
+
+_STATE = _Registry()
+
+
+def enable() -> None:
+    """Turn intra-process delivery on for the nodes made from now on in this process."""
+    _STATE.enabled = True
+
+
+def enabled() -> bool:
+    return _STATE.enabled
+
+
+def publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> Any:
+    """``node.create_publisher(msg_type, topic, qos)``, delivering in-process too when
+    intra-process delivery is on (an :class:`IntraPublisher`)."""
+    dds = node.create_publisher(msg_type, topic, qos)
+    if not _STATE.enabled:
+        return dds
+    wrapped = IntraPublisher(dds)
+    _STATE.publishers.setdefault(dds.topic_name, []).append(wrapped)
+    return wrapped
+
+
+def subscription(node: Any, topic: str, callback: Callback, create: Callable[[], Any]) -> Any:
+    """A subscription of ``node`` to ``topic`` with ``callback`` (serialized messages):
+    ``create()`` (the DDS subscription) when intra-process delivery is off; otherwise
+    decided at :func:`connect` (in-process if a node of the process publishes the topic),
+    every callback then running its deliveries after it (None is returned)."""
+    if not _STATE.enabled:
+        return create()
+    name = node.resolve_topic_name(topic)
+    _STATE.pending.append((create, name, callback))
+    if _STATE.connected:
+        connect()
+    return None
+
+
+def connect() -> list[str]:
+    """Match the subscriptions made so far with the process' publishers; returns the topics
+    now delivered in-process (none when intra-process delivery is off)."""
+    _STATE.connected = True
+    pending, _STATE.pending = _STATE.pending, []
+    matched = []
+    for create, name, callback in pending:
+        local = _STATE.publishers.get(name)
+        if local:
+            for pub in local:
+                pub.local.append(callback)
+            matched.append(name)
+        else:
+            create()
+    return sorted(set(matched))
+
+
+def dispatched(callback: Callback) -> Callback:
+    """``callback`` as a DDS subscription callback that runs the deliveries it causes
+    after it returns."""
+
+    def run(data: bytes) -> None:
+        if _STATE.dispatching:  # a spin within a callback: the outer one delivers
+            callback(data)
+            return
+        _STATE.dispatching = True
+        try:
+            callback(data)
+            _drain()
+        finally:
+            _STATE.dispatching = False
+            _STATE.queue.clear()
+
+    return run if _STATE.enabled else callback
+
+
+def _deliver(callbacks: list[Callback], data: bytes) -> None:
+    queue = _STATE.queue
+    for callback in callbacks:
+        queue.append((callback, data))
+    if not _STATE.dispatching:  # published from a timer or service callback: deliver now
+        _STATE.dispatching = True
+        try:
+            _drain()
+        finally:
+            _STATE.dispatching = False
+            queue.clear()
+
+
+def _drain() -> None:
+    queue = _STATE.queue
+    while queue:
+        callback, data = queue.popleft()
+        callback(data)
