@@ -10,7 +10,9 @@ one run, on ``sensor_msgs/JointState`` (four joints) and ``geometry_msgs/WrenchS
    case), CPU per message (publish, take, callback): message objects against fixed-layout
    bytes (raw subscription), each with rmw_fastrtps' default asynchronous publication and
    with the synchronous one the suite's processes use (``node_support.PUBLICATION_MODE``; the
-   mode is read when rclpy starts, so each case runs in a process of its own).
+   mode is read when rclpy starts, so each case runs in a process of its own); and
+   fixed-layout bytes delivered in-process (:mod:`wam_description.intra_process`, what the
+   node container does), synchronous publication, no other reader.
 
 It prints each cost and its ratio to rclpy's default of the same run.
 
@@ -31,11 +33,17 @@ from rclpy.experimental import EventsExecutor
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.node_support import LOOP_PUBLISHED, PUBLICATION_MODE, loop_received
 
 CONVERSIONS = 20000
+WAYS = ("objects", "fixed", "intra_process")
+LABELS = {
+    "objects": "message objects",
+    "fixed": "fixed layout",
+    "intra_process": "fixed layout in-process",
+}
 
 
 def conversion_costs() -> None:
@@ -65,6 +73,8 @@ def conversion_costs() -> None:
 def delivery_cost(way: str, messages: int, namespace: str) -> float:
     """CPU seconds per message from a publish to the end of its subscriber's callback."""
     rclpy.init()
+    if way == "intra_process":
+        intra_process.enable()
     executor = EventsExecutor()
     sender = rclpy.create_node("sender", namespace=namespace)
     receiver = rclpy.create_node("receiver", namespace=namespace)
@@ -76,13 +86,16 @@ def delivery_cost(way: str, messages: int, namespace: str) -> float:
         got[0] += 1
 
     layout = loop_messages.joint_states_full()
-    publisher = sender.create_publisher(JointState, names.JOINT_STATES_TOPIC, LOOP_PUBLISHED)
+    publisher = intra_process.publisher(
+        sender, JointState, names.JOINT_STATES_TOPIC, LOOP_PUBLISHED
+    )
     if way == "objects":
         receiver.create_subscription(JointState, names.JOINT_STATES_TOPIC, count, loop_received())
         message = deserialize_message(layout.template, JointState)
     else:
         subscribe(receiver, layout, names.JOINT_STATES_TOPIC, count, loop_received())
         message = layout.template
+    intra_process.connect()
     try:
         end = time.monotonic() + 10.0
         while publisher.get_subscription_count() == 0:  # discovery
@@ -104,7 +117,7 @@ def delivery_cost(way: str, messages: int, namespace: str) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--messages", type=int, default=3000)
-    parser.add_argument("--way", choices=("objects", "fixed"), help=argparse.SUPPRESS)
+    parser.add_argument("--way", choices=WAYS, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.way:  # one case of part 2, in this process
         print(delivery_cost(args.way, args.messages, f"/bench_messages_{os.getpid()}"))
@@ -112,18 +125,18 @@ def main() -> None:
     conversion_costs()
     print("2. delivery between two nodes of one process, CPU per message:")
     costs = {}
-    for mode in ("ASYNCHRONOUS", PUBLICATION_MODE[1]):
-        for way in ("objects", "fixed"):
-            env = {**os.environ, PUBLICATION_MODE[0]: mode}
-            out = subprocess.run(
-                [sys.executable, __file__, "--way", way, "--messages", str(args.messages)],
-                env=env, check=True, capture_output=True, text=True,
-            ).stdout  # fmt: skip
-            costs[mode, way] = float(out.split()[-1])
+    cases = [(m, w) for m in ("ASYNCHRONOUS", PUBLICATION_MODE[1]) for w in WAYS[:2]]
+    for mode, way in [*cases, (PUBLICATION_MODE[1], "intra_process")]:
+        env = {**os.environ, PUBLICATION_MODE[0]: mode}
+        out = subprocess.run(
+            [sys.executable, __file__, "--way", way, "--messages", str(args.messages)],
+            env=env, check=True, capture_output=True, text=True,
+        ).stdout  # fmt: skip
+        costs[mode, way] = float(out.split()[-1])
     base = costs["ASYNCHRONOUS", "objects"]
     for (mode, way), cost in costs.items():
-        label = f"{'message objects' if way == 'objects' else 'fixed layout'}, {mode.lower()}"
-        print(f"   {label:32s} {1e6 * cost:6.1f} µs (ratio {cost / base:.2f})")
+        label = f"{LABELS[way]}, {mode.lower()}"
+        print(f"   {label:40s} {1e6 * cost:6.1f} µs (ratio {cost / base:.2f})")
 
 
 if __name__ == "__main__":

@@ -127,13 +127,16 @@ def measure(
     missed = last["stale_command_steps"] - first["stale_command_steps"]
     lat = np.array([[v["latency_p50_ms"], v["latency_p99_ms"], v["latency_max_ms"]]
                     for _, v in in_window[1:]])  # fmt: skip
-    driven = [v for t, v in driver.reports if t >= t0]
+    driven = [(t, v) for t, v in driver.reports if t >= t0]
     if len(driven) < 2:
         raise RuntimeError(f"{layout} {timing}: no driver report in the window")
-    applied = int(driven[-1]["commands_applied"]) - int(driven[0]["commands_applied"])
+    (d_first, applied_first), (d_last, applied_last) = driven[0], driven[-1]
+    applied = int(applied_last["commands_applied"]) - int(applied_first["commands_applied"])
+    # as rates: the two nodes' reports span different parts of the window
+    applied_rate, step_rate = applied / (d_last - d_first), steps / (t_last - t_first)
     return {
-        "commanded_percent": 100.0 * applied / max(steps, 1),
-        "watchdog_trips": int(driven[-1]["watchdog_trips"]),
+        "commanded_percent": 100.0 * applied_rate / max(step_rate, 1e-9),
+        "watchdog_trips": int(applied_last["watchdog_trips"]),
         "rate": steps / (t_last - t_first),
         "real_time_factor": steps * PERIOD / (t_last - t_first),
         "missed_percent": 100.0 * missed / max(steps, 1),

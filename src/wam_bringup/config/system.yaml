@@ -15,7 +15,8 @@ nodes:
   - {package: wam_sim, executable: sim_node, class: "wam_sim.sim_node:SimNode"}
 
 # Process layouts: nodes listed in a group share one process (wam_bringup node_container,
-# one EventsExecutor), the others run in processes of their own. "loop" (default) puts the
+# one EventsExecutor, loop messages between them delivered in-process), the others run in
+# processes of their own. "loop" (default) puts the
 # nodes of the 1 kHz chain driver -> estimator, JR3 -> controller together, so the loop takes
 # two processes (the simulator, the robot's stand-in, is the other) on the two cores;
 # benchmarks/bench_system.py measures the layouts.

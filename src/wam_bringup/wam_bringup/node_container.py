@@ -5,8 +5,10 @@ wam_drivers.stg_driver_node:StgDriverNode wam_hybrid_control.controller_node:Con
 --ros-args --params-file …``. The nodes stay separate ROS nodes that talk over topics (each
 with its own name, parameters and diagnostics); sharing the process and the executor halves
 the loop's latency and CPU on this machine (``../shared/research/rclpy_1khz.md``), which is
-what lets the lockstep loop run faster than real time. Parameter files are keyed by node
-name, so one file may hold several nodes' sections.
+what lets the lockstep loop run faster than real time. Loop messages between its nodes are
+delivered in-process (:mod:`wam_description.intra_process`, as rclcpp's intra-process
+communication does) and still published over DDS for every other process. Parameter files
+are keyed by node name, so one file may hold several nodes' sections.
 """
 
 from __future__ import annotations
