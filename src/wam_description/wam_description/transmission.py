@@ -13,6 +13,7 @@ Encoders: motor-side counts, ``counts_per_revolution`` per motor turn; a hardwar
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -23,6 +24,8 @@ SERVOTOGO_COUNTER_BITS = 24
 
 @dataclass(frozen=True)
 class Transmission:
+    """The derived matrices and constants are computed once (read every control cycle)."""
+
     j2mp: np.ndarray
     m2jp: np.ndarray
     torque_constant: float  # N·m/A, equal for M1..M4
@@ -30,15 +33,15 @@ class Transmission:
     counts_per_revolution: int
     counter_bits: int = SERVOTOGO_COUNTER_BITS
 
-    @property
+    @cached_property
     def j2mt(self) -> np.ndarray:
         return self.m2jp.T
 
-    @property
+    @cached_property
     def mt2jt(self) -> np.ndarray:
         return self.j2mp.T
 
-    @property
+    @cached_property
     def current_limit(self) -> np.ndarray:
         """A per motor that produces the motor torque limit."""
         return self.motor_torque_limit / self.torque_constant
@@ -70,7 +73,7 @@ class Transmission:
         return self.joint_torques(np.asarray(currents) * self.torque_constant)
 
     # --- encoders -----------------------------------------------------------------------
-    @property
+    @cached_property
     def radians_per_count(self) -> float:
         return 2.0 * np.pi / self.counts_per_revolution
 
@@ -85,10 +88,10 @@ class Transmission:
 
         Valid while a motor moves less than half the counter range between two samples.
         """
-        span = 1 << self.counter_bits
-        delta = (np.asarray(raw, dtype=np.int64) - np.asarray(previous, dtype=np.int64)) % span
-        delta = np.where(delta >= span // 2, delta - span, delta)
-        return np.asarray(previous, dtype=np.int64) + delta
+        previous = np.asarray(previous, dtype=np.int64)
+        half = 1 << (self.counter_bits - 1)
+        # the change taken in [−half, half): the shortest way round the wrap
+        return previous + (np.asarray(raw, dtype=np.int64) - previous + half) % (2 * half) - half
 
     def joint_positions_from_counts(self, counts: np.ndarray) -> np.ndarray:
         """Joint angles of continuous (unwrapped) motor counts, at the centre of each count."""

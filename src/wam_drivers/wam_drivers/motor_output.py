@@ -56,6 +56,14 @@ class MotorOutput:
         cable = current_limit_fraction * transmission.current_limit
         self.current_limit = np.minimum(cable, DAC_FULL_SCALE * self.gain)
         self._cable_binds = cable <= DAC_FULL_SCALE * self.gain
+        self._amps_per_code = self.gain * VOLTS_PER_CODE
+        # the most steps from zero whose current stays within the limit (rounding may not
+        # step over a limit: the amplifier would clip what the driver reports), and the DAC's
+        most = np.array([self._steps_within(limit) for limit in self.current_limit.tolist()])
+        self._lowest, self._highest = (
+            -np.minimum(most, MAX_NEGATIVE),
+            np.minimum(most, MAX_POSITIVE),
+        )
         n = len(transmission.current_limit)
         self.clamps = {kind: np.zeros(n, dtype=np.int64) for kind in CLAMP_KINDS}
         self.zero_codes = np.full(n, DAC_ZERO_CODE, dtype=np.int64)
@@ -78,6 +86,15 @@ class MotorOutput:
             )
         return tau
 
+    def _steps_within(self, limit: float) -> int:
+        """The largest number of DAC steps whose current is at most ``limit`` (A)."""
+        steps = int(limit / self._amps_per_code)
+        while (steps + 1) * VOLTS_PER_CODE * self.gain <= limit:
+            steps += 1
+        while steps * VOLTS_PER_CODE * self.gain > limit:
+            steps -= 1
+        return steps
+
     def codes_for(self, torques: NDArray) -> NDArray:
         """DAC codes for validated joint torques, clamping (and counting) per motor."""
         currents = self.transmission.currents_for(torques)
@@ -85,12 +102,8 @@ class MotorOutput:
         if over.any():
             self.clamps["cable_limit"] += over & self._cable_binds
             self.clamps["dac_range"] += over & ~self._cable_binds
-            currents = np.clip(currents, -self.current_limit, self.current_limit)
-        steps = np.rint(currents / (self.gain * VOLTS_PER_CODE))
-        steps = np.clip(steps, -MAX_NEGATIVE, MAX_POSITIVE)
-        # rounding may not step over a limit: the amplifier would clip what the driver reports
-        outside = np.abs(steps) * VOLTS_PER_CODE * self.gain > self.current_limit
-        steps -= np.sign(steps) * outside
+        steps = np.rint(currents / self._amps_per_code)
+        steps = np.minimum(np.maximum(steps, self._lowest), self._highest)
         return (DAC_ZERO_CODE - steps).astype(np.int64)
 
     def currents_of(self, codes: NDArray) -> NDArray:
