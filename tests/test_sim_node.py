@@ -415,6 +415,42 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     assert 0.0 < latency["latency_p50_ms"] <= latency["latency_p99_ms"] < 1000.0
 
 
+def test_real_time_speculates_after_a_late_answer(start_node, ros_node):
+    """Real time: an answer that comes after its deadline makes the current cycle integrate
+    at once with it held (a speculation, released at the deadline as a missed cycle); the
+    cycle's own answer, if it comes in time, replaces the speculation (not missed)."""
+    start_node("wam_sim", "sim_node", *REAL_TIME_AT_ONCE)
+    loop = Lockstep(ros_node)
+    loop.answer = False
+    timely = [False]
+
+    def on_counts(msg: EncoderCounts) -> None:
+        if msg.cycle > 0:
+            loop.pub.publish(MotorCurrentCommand(cycle=msg.cycle - 1, currents=loop.currents))
+        if timely[0]:
+            loop.send(loop.currents)
+
+    ros_node.create_subscription(EncoderCounts, names.ENCODER_COUNTS_TOPIC, on_counts, 1)
+
+    def counted(cycles: int) -> dict[str, int]:
+        before = dict(loop.timing or {"steps": 0, "stale_command_steps": 0, "speculations": 0})
+        spin_until(ros_node, lambda: loop.timing.get("steps", 0) >= before["steps"] + cycles,
+                   timeout=60.0)  # fmt: skip
+        return {k: loop.timing[k] - before[k] for k in before}
+
+    counted(300)  # past the start
+    late = counted(2000)
+    assert late["stale_command_steps"] == late["steps"]  # no cycle ever got its own answer
+    assert late["speculations"] >= 0.25 * late["steps"]  # (two late answers in a period: one)
+    timely[0] = True
+    counted(300)
+    replaced = counted(2000)
+    print(f"late answers only: {late}; and the timely answers: {replaced}")
+    assert replaced["speculations"] >= 0.25 * replaced["steps"]
+    # (how many own answers come in time depends on the machine's load)
+    assert replaced["stale_command_steps"] < replaced["steps"]
+
+
 def test_real_time_warms_up_in_lockstep_then_follows_the_wall_clock(start_node, ros_node):
     """The first ``warmup_cycles`` wait for their commands: unanswered, the arm stands still at
     cycle 0 (sensors resent, no step, nothing missed); answered, they pass as fast as the

@@ -5,7 +5,7 @@ import pytest
 
 from wam_description.rejections import InputError
 from wam_sim.contact import make_environment
-from wam_sim.scenarios import Q_PLANE, UP, pressing_currents
+from wam_sim.scenarios import Q_PLANE, UP, plane_under_tip, pressing_currents
 from wam_sim.sensors import probe_inertia
 from wam_sim.simulator import Disturbances, Simulator, SimulatorConfig
 
@@ -152,3 +152,36 @@ def test_jr3_force_balances_the_probe_momentum_while_swinging():
     p_dd = (p[2:] - 2 * p[1:-1] + p[:-2]) / h**2
     expected = M_PROBE * (sim.model.gravity.linear - p_dd)
     np.testing.assert_allclose(np.array(readings)[1:-1], expected, atol=5e-5)
+
+
+def speculating_run(speculate: bool) -> list[np.ndarray]:
+    """A noisy arm on the plane, pressed and lifted in turns (so contacts break and impacts
+    happen); with ``speculate``, every third cycle is first integrated with another
+    command and undone (``snapshot``/``restore``), as sim_node does after a late answer."""
+    sim = Simulator(
+        SimulatorConfig(seed=3, torque_noise_std=(0.2,) * 4, sensor_noise_std=(0.1,) * 6)
+    )
+    sim.set_disturbances(Disturbances(True, True, True, True))
+    sim.reset(Q_PLANE)
+    sim.set_environment(plane_under_tip())
+    press, lift = pressing_currents(sim, [10.0], Q_PLANE), pressing_currents(sim, [-3.0], Q_PLANE)
+    rng, rows = np.random.default_rng(0), []
+    for k in range(120):
+        if speculate and k % 3 == 0:
+            snapshot = sim.snapshot()
+            sim.step((press if k % 2 else lift) + rng.normal(0.0, 0.5, 4))
+            sim.restore(snapshot)
+        truth = sim.step(press if (k // 20) % 2 == 0 else lift)
+        rows.append(
+            np.concatenate([truth.positions, truth.velocities, truth.accelerations,
+                            truth.torques, truth.contact_forces, truth.contact_impulses,
+                            sim.wrench, sim.counts, [truth.cycle, len(truth.impacts)]])
+        )  # fmt: skip
+    return rows
+
+
+def test_a_step_undone_by_restore_leaves_no_trace():
+    plain, speculated = speculating_run(False), speculating_run(True)
+    impacts = sum(row[-1] for row in plain)
+    assert impacts > 0  # the lifts break the contact, the presses land again
+    np.testing.assert_array_equal(np.array(speculated), np.array(plain))

@@ -40,13 +40,18 @@ ahead of a loop whose first ~20 cycles took 3 ms each, and the driver's watchdog
 within 40 ms in every run. A reset restarts the schedule at its cycle 0. An answer
 to cycle k that arrives before the deadline is that newest command, so cycle k is integrated
 on its arrival and only released (published) at the deadline: the integration is off the
-loop's critical path, which keeps nearly the whole period for the answer. Missed periods are
-caught up (at most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released
-cycles, and the cycles integrated with a command that does not answer them count as
-stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the
-cycle). In both modes /diagnostics reports the latency from sending a cycle's sensors to
-receiving the command that answers it (p50/p99/max over the last 1000 answers,
-``loop_timing``).
+loop's critical path, which keeps nearly the whole period for the answer. A late answer
+(to a cycle already integrated with the held command) makes the current cycle integrate at
+once with it held, a speculation (counted as ``speculations``) that the cycle's own answer
+replaces if it comes before the deadline (``Simulator.snapshot``/``restore``). Without it a
+late answer made the next deadline integrate before sending the sensors, 0.2–0.5 ms late,
+which left the next answer too little time: misses came in runs of up to 18 cycles.
+Missed periods are caught up (at most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed
+periods − released cycles, and the cycles integrated with a command that does not answer
+them count as stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle``
+older than the cycle). In both modes /diagnostics reports the latency from sending a
+cycle's sensors to receiving the command that answers it (p50/p99/max over the last 1000
+answers, ``loop_timing``).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
 subscriber kind can match; a recorder lagging up to a second loses nothing), the command
@@ -95,7 +100,7 @@ from wam_sim.contact import make_environment
 from wam_sim.dynamics import Impact
 from wam_sim.loop_timing import LATENCY_REPORT, TIMING_REPORT, CommandLatency
 from wam_sim.plant import ModelMismatch
-from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig
+from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig, Snapshot
 from wam_sim.transforms import LinkTransform, LinkTransforms
 
 NODE_NAME = "sim_node"
@@ -297,6 +302,7 @@ class SimNode(Node):
         super().__init__(NODE_NAME)
         self.log = LoopLogger(self)  # the 1 kHz processes: no rclpy caller lookup
         self.sim: Simulator | None = None
+        self._speculation: Snapshot | None = None  # real time: the state before a speculation
         self.watchdog_timer = self.diagnostics_timer = None
         self.rejections = RejectionCounter()
         self.params = LiveParameters(
@@ -318,6 +324,7 @@ class SimNode(Node):
             "elapsed_periods": 0,
             "lost_periods": 0,
             "late_periods": 0,
+            "speculations": 0,
         }
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
         self.latency = CommandLatency()
@@ -365,6 +372,7 @@ class SimNode(Node):
         else:
             if not self.sim.wam.within_limits(initial):
                 raise InputError(f"parameter initial_positions {initial.tolist()} outside limits")
+            self._settle()
             self.sim.configure(config)
             if self.watchdog_timer is not None:
                 self.watchdog_timer.timer_period_ns = round(resend_period * 1e9)
@@ -573,11 +581,35 @@ class SimNode(Node):
             self.advance(currents)
             if starts:
                 self._start_schedule()
-        elif msg.cycle == self.sim.cycle and not self._ahead:
-            # the answer came before the deadline: integrate now, release at the deadline
-            truth = self.integrate(currents)
-            if truth is not None:  # (a divergence reset the arm: nothing is ahead)
-                self._ahead, self._ahead_truth = True, truth
+        elif msg.cycle == self.released and (self._speculation is not None or not self._ahead):
+            # the answer came before the deadline: integrate now (instead of a speculation),
+            # release at the deadline
+            self._settle()
+            self._integrate_ahead(currents)
+        elif msg.cycle < self.released and not self._ahead:
+            # a late answer (its cycle went out with the held command): the next answer will
+            # likely be late too, so integrate the current cycle now with this command held;
+            # its deadline then releases it at once instead of integrating first and sending
+            # the next sensors late, which would make the following answer late as well
+            snapshot = self.sim.snapshot()
+            if self._integrate_ahead(currents):
+                self._speculation = snapshot
+                self.timing["speculations"] += 1
+
+    def _integrate_ahead(self, currents: np.ndarray) -> bool:
+        """Real time: integrate the current cycle before its deadline; False if that
+        diverged (the arm was reset: nothing is ahead)."""
+        truth = self.integrate(currents)
+        if truth is not None:
+            self._ahead, self._ahead_truth = True, truth
+        return truth is not None
+
+    def _settle(self) -> None:
+        """Undo a speculative integration (before a service or a parameter changes the
+        simulation, and when the answer it stood in for arrives)."""
+        if self._speculation is not None:
+            self.sim.restore(self._speculation)
+            self._speculation, self._ahead = None, False
 
     @property
     def released(self) -> int:
@@ -617,6 +649,9 @@ class SimNode(Node):
         steps = min(due - first, MAX_CATCH_UP)
         for _ in range(steps):
             if self._ahead:
+                if self._speculation is not None:  # integrated with the held command
+                    self._speculation = None
+                    self.timing["stale_command_steps"] += 1
                 self._ahead = False
                 self.release(self._ahead_truth)
                 continue
@@ -643,7 +678,7 @@ class SimNode(Node):
             return response
         response.success, response.joint_positions_used = True, used.tolist()
         response.message = f"reset: cycle 0, seed {self.sim.seed}"
-        self._ahead = False
+        self._ahead, self._speculation = False, None
         if self._started:
             self._start_schedule()
         self.publish_sensors()
@@ -668,6 +703,7 @@ class SimNode(Node):
                 request.stiffness,
                 request.damping,
             )
+            self._settle()
             response.message = self.sim.set_environment(environment)
         except InputError as err:
             self.reject("environment_request", str(err))
@@ -679,6 +715,7 @@ class SimNode(Node):
         return response
 
     def on_set_disturbances(self, request, response):
+        self._settle()
         self.sim.set_disturbances(
             Disturbances(
                 request.torque_ripple,

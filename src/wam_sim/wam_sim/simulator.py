@@ -121,8 +121,22 @@ class CycleTruth(NamedTuple):
     impacts: tuple[Impact, ...]  # within [t_k, t_{k+1}]
 
 
+class Snapshot(NamedTuple):
+    """What a :meth:`Simulator.step` changes, for :meth:`Simulator.restore`."""
+
+    cycle: int
+    state: tuple  # q, q̇, the held torque, the impulse wrench, the sensor values
+    in_contact: np.ndarray
+    forces: np.ndarray
+    noise: tuple[dict, dict]  # the torque and sensor noise streams
+
+
 class Simulator:
     """The WAM in its environment, stepped one control period at a time."""
+
+    #: attributes a step replaces (new objects: a snapshot keeps references)
+    STEPPED = ("q", "v", "_held_torque", "_impulse_wrench", "sample", "true_wrench", "wrench",
+               "counts")  # fmt: skip
 
     def __init__(self, config: SimulatorConfig = SimulatorConfig()) -> None:
         self.config = config
@@ -361,6 +375,29 @@ class Simulator:
         raise InputError("could not move the configuration onto the surface(s): out of reach?")
 
     # --- stepping ----------------------------------------------------------------------
+    def snapshot(self) -> Snapshot:
+        """The state before a step, so that the step can be undone (:meth:`restore`):
+        ``restore(snapshot())`` then ``step(u)`` gives the same bits as ``step(u)``."""
+        dyn = self.dynamics
+        return Snapshot(
+            self.cycle,
+            tuple(getattr(self, name) for name in self.STEPPED),
+            dyn.in_contact.copy(),
+            dyn.forces.copy(),
+            (self._torque_rng.bit_generator.state, self._sensor_rng.bit_generator.state),
+        )
+
+    def restore(self, snapshot: Snapshot) -> None:
+        """Back to the state of :meth:`snapshot` (same configuration and environment)."""
+        self.cycle = snapshot.cycle
+        for name, value in zip(self.STEPPED, snapshot.state, strict=True):
+            setattr(self, name, value)
+        self.dynamics.set_active(snapshot.in_contact)
+        self.dynamics.forces[:] = snapshot.forces
+        torque, sensor = snapshot.noise
+        self._torque_rng.bit_generator.state = torque
+        self._sensor_rng.bit_generator.state = sensor
+
     def step(self, currents) -> CycleTruth:
         """Integrate cycle ``k`` with the motor ``currents`` (A); returns its ground truth.
 
