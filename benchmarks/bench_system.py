@@ -38,7 +38,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
 
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
-from wam_bringup.system import loop_nodes, node_set, processes
+from wam_bringup.system import default_layout, layouts, loop_nodes, node_set, processes
 from wam_description import names
 from wam_sim.loop_timing import TIMING_REPORTS
 
@@ -190,9 +190,10 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=3.0)
     parser.add_argument("--realtime-priority", type=int, default=50,
                         help="SCHED_FIFO priority of the real-time case with priority")  # fmt: skip
-    parser.add_argument("--layouts", nargs="+", default=["loop", "separate"],
-                        help="layouts of config/system.yaml; the targets are checked on the "
-                        "first")  # fmt: skip
+    parser.add_argument("--layouts", nargs="+", default=list(dict.fromkeys(
+                        [default_layout(), *sorted(layouts())])),
+                        help="layouts of config/system.yaml (default: the chosen one, then "
+                        "the others); the targets are checked on the first")  # fmt: skip
     parser.add_argument("--timings", nargs="+", default=["lockstep", "real_time"],
                         choices=["lockstep", "real_time"])  # fmt: skip
     args = parser.parse_args()
@@ -212,15 +213,17 @@ def main() -> None:
             report(f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}", r)
     finally:
         rclpy.shutdown()
+    chosen = args.layouts[0]
     for timing, rt in (("lockstep", False), ("real_time", False), ("real_time", True)):
-        loop, separate = results.get(("loop", timing, rt)), results.get(("separate", timing, rt))
-        if loop is None or separate is None:
-            continue
-        print(
-            f"{timing}{' SCHED_FIFO' if rt else ''}: loop/separate rate ratio "
-            f"{loop['rate'] / separate['rate']:.2f}, "
-            f"p99 latency ratio {loop['latency_ms'][1] / separate['latency_ms'][1]:.2f}"
-        )
+        for other in args.layouts[1:]:
+            a, b = results.get((chosen, timing, rt)), results.get((other, timing, rt))
+            if a is None or b is None:
+                continue
+            print(
+                f"{timing}{' SCHED_FIFO' if rt else ''}: {chosen}/{other} rate ratio "
+                f"{a['rate'] / b['rate']:.2f}, "
+                f"p99 latency ratio {a['latency_ms'][1] / b['latency_ms'][1]:.2f}"
+            )
     print_targets(results, args.layouts[0])
     print(f"load average after: {os.getloadavg()}")
 

@@ -16,18 +16,21 @@ nodes:
 
 # Process layouts: nodes listed in a group share one process (wam_bringup node_container,
 # one EventsExecutor, loop messages between them delivered in-process), the others run in
-# processes of their own. "loop" (default) puts the
-# nodes of the 1 kHz chain driver -> estimator, JR3 -> controller together, so the loop takes
-# two processes (the simulator, the robot's stand-in, is the other) on the two cores;
-# benchmarks/bench_system.py measures the layouts.
-layout: loop
+# processes of their own. "single" (default) runs the whole 1 kHz loop, the simulator (the
+# robot's stand-in) included, in one process and one thread: no message of the loop crosses
+# a process, which at 1 kHz in real time missed 0.1-0.2 % of the cycles at normal priority
+# against 0.8-13 % for "loop" (the loop's nodes in one process, the simulator in another);
+# "separate" gives every node its own process. benchmarks/bench_system.py measures them.
+layout: single
 # The processes of these nodes form the 1 kHz loop: run_task --realtime-priority N and the
 # system benchmark start them under SCHED_FIFO priority N (chrt -f N) where permitted.
 loop_nodes: [sim_node, stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
 layouts:
-  separate: {}
+  single:
+    loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node, sim_node]
   loop:
     loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
+  separate: {}
 
 # Launch arguments (ros2 launch wam_bringup sim.launch.py NAME:=VALUE) and main-job options:
 # each sets the listed parameter of the listed nodes.

@@ -16,7 +16,7 @@ import pytest
 
 from wam_bringup.launcher import realtime_prefix
 from wam_bringup.run_task import with_overrides
-from wam_bringup.system import arguments, loop_nodes, node_set, processes
+from wam_bringup.system import arguments, default_layout, loop_nodes, node_set, processes
 from wam_description.parameters import node_defaults
 from wam_description.rejections import InputError
 
@@ -62,6 +62,7 @@ def load_launch_file():
         {},
         {"layout": "separate"},
         {"payload": "dumbbell", "timing_mode": "real_time", "law": "fisher", "layout": "loop"},
+        {"timing_mode": "real_time", "layout": "single"},
         {"realtime_priority": "10"},
     ],
 )
@@ -71,7 +72,7 @@ def test_launch_file_starts_the_node_set(launch_stand_ins, values):
     description = load_launch_file()
     *declared, opaque = description.args[0]
     defaults = {name: a.default for name, a in arguments().items()}
-    defaults |= {"layout": "loop", "realtime_priority": "0"}
+    defaults |= {"layout": default_layout(), "realtime_priority": "0"}
     assert {d.args[0]: d.kwargs["default_value"] for d in declared} == defaults
     LaunchConfiguration.values = defaults | values
     launched = opaque.kwargs["function"](context=None)
@@ -109,6 +110,17 @@ def test_layouts_group_the_loop_nodes():
         "stg_driver_node", "velocity_estimator_node", "jr3_node", "controller_node"
     ]  # fmt: skip
     assert sum(len(p.nodes) for p in loop) == len(node_set())
+    single = processes(node_set(), "single")  # the default: the simulator joins the loop
+    assert default_layout() == "single"
+    (shared,) = [p for p in single if p.shared]
+    assert [n.executable for n in shared.nodes] == [
+        "stg_driver_node",
+        "velocity_estimator_node",
+        "jr3_node",
+        "controller_node",
+        "sim_node",
+    ]  # fmt: skip  (node-set order: the simulator, the loop's clock, is made last)
+    assert {n.executable for n in shared.nodes} == loop_nodes()
     with pytest.raises(InputError, match="layout 'fast' is not one of"):
         processes(node_set(), "fast")
 

@@ -20,7 +20,7 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
 
 Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--duration S]
 [--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
-[--layout loop|separate] [--realtime-priority N] [--calibration run|skip|exact]
+[--layout single|loop|separate] [--realtime-priority N] [--calibration run|skip|exact]
 [--sim-param NAME:=VALUE ...] [--driver-param NAME:=VALUE ...] [--output-dir DIR]``.
 ``transition`` approaches the plane in free motion, regulates force and leaves (the peak
 contact force is reported);

@@ -107,6 +107,7 @@ NODE_NAME = "sim_node"
 TIMING_MODES = ("lockstep", "real_time")
 MAX_CONTACTS = 2
 MAX_CATCH_UP = 20  # real time: cycles integrated back-to-back in one tick at most
+DEADLINE_MARGIN = 2e-6  # s past a deadline: the cycle count of the wall clock has moved on
 SENT_KEPT = 16  # cycles whose sensor send times are kept (latency of late answers too)
 
 
@@ -585,7 +586,8 @@ class SimNode(Node):
             # the answer came before the deadline: integrate now (instead of a speculation),
             # release at the deadline
             self._settle()
-            self._integrate_ahead(currents)
+            if self._integrate_ahead(currents):
+                self._release_at_deadline()
         elif msg.cycle < self.released and not self._ahead:
             # a late answer (its cycle went out with the held command): the next answer will
             # likely be late too, so integrate the current cycle now with this command held;
@@ -603,6 +605,17 @@ class SimNode(Node):
         if truth is not None:
             self._ahead, self._ahead_truth = True, truth
         return truth is not None
+
+    def _release_at_deadline(self) -> None:
+        """Real time: wait here for the deadline of the cycle integrated ahead and release
+        it. A sleep wakes this thread on time; the executor's timer, which releases
+        the cycles whose answers did not come, reaches the callback through the
+        executor's timer thread, up to 0.4 ms late at p99 here."""
+        period = self.sim.config.period
+        wait = self._t0 + (self.released + 1) * period - time.monotonic()
+        if wait < period:
+            time.sleep(max(wait, 0.0) + DEADLINE_MARGIN)
+            self.on_tick()
 
     def _settle(self) -> None:
         """Undo a speculative integration (before a service or a parameter changes the
