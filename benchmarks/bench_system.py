@@ -1,7 +1,8 @@
 """System benchmark: the full node set's closed loop, per process layout, in one run.
 
-For each layout of ``config/system.yaml`` (``loop``: driver, estimator, JR3 node and
-controller share one process; ``separate``: one process per node) it starts the main job's
+For each layout of ``config/system.yaml`` (``single``: driver, estimator, JR3 node,
+controller and simulator share one process; ``loop``: the same without the simulator;
+``separate``: one process per node) it starts the main job's
 node set with the controller holding the arm, and measures over a window (after the loop's
 first cycle and a warm-up) from the simulator's own counters on /diagnostics (no 1 kHz probe
 that would take CPU from the loop):
@@ -16,10 +17,10 @@ that would take CPU from the loop):
   answers every cycle at once, so without this check a loop that lost its controller looked
   fast (until 2026-12-21 every real-time number here was of such a loop).
 
-It prints the numbers and the ratio of the chosen layout (``loop``) to the alternative as
-measured in the same run. Targets (issue 13, 2 cores): lockstep RTF >= 1.0; real time
->= 999 Hz, missed <= 0.1 %, p99 <= 1 ms with SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and
-missed <= 1 % without.
+It prints the numbers and the ratios of the chosen layout (the first of ``--layouts``;
+default: system.yaml's) to the others as measured in the same run. Targets (issue 13, 2
+cores): lockstep RTF >= 1.0; real time >= 999 Hz, missed <= 0.1 %, p99 <= 1 ms with
+SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and missed <= 1 % without.
 
 Run inside ``source scripts/env.sh``: ``python benchmarks/bench_system.py [--window S]``.
 """

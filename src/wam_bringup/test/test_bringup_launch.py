@@ -113,13 +113,14 @@ def test_layouts_group_the_loop_nodes():
     single = processes(node_set(), "single")  # the default: the simulator joins the loop
     assert default_layout() == "single"
     (shared,) = [p for p in single if p.shared]
+    # in the node set's order: the simulator, the loop's clock, is made last
     assert [n.executable for n in shared.nodes] == [
         "stg_driver_node",
         "velocity_estimator_node",
         "jr3_node",
         "controller_node",
         "sim_node",
-    ]  # fmt: skip  (node-set order: the simulator, the loop's clock, is made last)
+    ]  # fmt: skip
     assert {n.executable for n in shared.nodes} == loop_nodes()
     with pytest.raises(InputError, match="layout 'fast' is not one of"):
         processes(node_set(), "fast")

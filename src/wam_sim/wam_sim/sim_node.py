@@ -39,8 +39,9 @@ meanwhile. Started at once (``warmup_cycles`` 0) or at the first command, the cl
 ahead of a loop whose first ~20 cycles took 3 ms each, and the driver's watchdog tripped
 within 40 ms in every run. A reset restarts the schedule at its cycle 0. An answer
 to cycle k that arrives before the deadline is that newest command, so cycle k is integrated
-on its arrival and only released (published) at the deadline: the integration is off the
-loop's critical path, which keeps nearly the whole period for the answer. A late answer
+on its arrival and only released (published) at the deadline, by a sleep to it in the same
+callback: the integration is off the loop's critical path, which keeps nearly the whole
+period for the answer. A late answer
 (to a cycle already integrated with the held command) makes the current cycle integrate at
 once with it held, a speculation (counted as ``speculations``) that the cycle's own answer
 replaces if it comes before the deadline (``Simulator.snapshot``/``restore``). Without it a
