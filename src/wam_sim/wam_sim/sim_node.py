@@ -41,12 +41,12 @@ within 40 ms in every run. A reset restarts the schedule at its cycle 0. An answ
 to cycle k that arrives before the deadline is that newest command, so cycle k is integrated
 on its arrival and only released (published) at the deadline, by a sleep to it in the same
 callback: the integration is off the loop's critical path, which keeps nearly the whole
-period for the answer. A late answer
-(to a cycle already integrated with the held command) makes the current cycle integrate at
-once with it held, a speculation (counted as ``speculations``) that the cycle's own answer
-replaces if it comes before the deadline (``Simulator.snapshot``/``restore``). Without it a
-late answer made the next deadline integrate before sending the sensors, 0.2–0.5 ms late,
-which left the next answer too little time: misses came in runs of up to 18 cycles.
+period for the answer. A late answer (to a cycle already integrated with the held command)
+makes the current cycle integrate at once with it held, a speculation (counted as
+``speculations``) that the cycle's own answer replaces if it comes before the deadline
+(``Simulator.snapshot``/``restore``). Without it a late answer made the next deadline
+integrate before sending the sensors, 0.2–0.5 ms late, which left the next answer too
+little time: misses came in runs of up to 18 cycles.
 Missed periods are caught up (at most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed
 periods − released cycles, and the cycles integrated with a command that does not answer
 them count as stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle``
