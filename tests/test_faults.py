@@ -248,6 +248,10 @@ def loop(start_node, ros_node, tmp_path, jr3_calibration):
     processes["sim_node"] = start_node("wam_sim", "sim_node")
     wait_up(processes["sim_node"])
     wait_for(lambda: len(observer.torques) > 20, "the loop to run")
+    # holding, the controller needs no contact wrench: wait until the JR3 chain reached it
+    # (a discovery delayed under load once left it without any when a contact goal began)
+    wait_for(lambda: int(observer.status("controller_node: controller").get("wrenches", 0)) > 0,
+             "the controller's first contact wrench")  # fmt: skip
     yield processes, observer
     observer.close()
 

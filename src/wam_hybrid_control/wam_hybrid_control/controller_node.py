@@ -209,6 +209,7 @@ class ControllerNode(Node):
         self.active: ActiveGoal | None = None
         self.status = {
             "commands": 0,
+            "wrenches": 0,  # contact wrenches accepted
             "goals_succeeded": 0,
             "goals_aborted": 0,
             "goals_canceled": 0,
@@ -288,6 +289,7 @@ class ControllerNode(Node):
             self.reject("contact_wrench", err)
             return
         self.wrench, self.wrench_cycle = wrench, self._cycle(msg.header.stamp)[1]
+        self.status["wrenches"] += 1
         over = self.controller.over_force(wrench)
         if over:  # at once: the next state's step might already see a newer wrench
             self.controller.stop(self.q)
