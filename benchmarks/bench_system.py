@@ -47,40 +47,22 @@ PERIOD = 1e-3
 START_TIMEOUT = 120.0  # s for the loop's first cycle (discovery across the processes)
 
 
-class DriverReports:
-    """The driver's own counters (its "driver" status on /diagnostics), newest last: whether
-    the controller's commands reached the arm (a tripped watchdog answers every cycle with
-    zero currents at once, which would pass for a fast loop)."""
+class Reports:
+    """The values of the named statuses on /diagnostics, by wall-clock receive time, newest
+    last (one entry per message that carries any of them)."""
 
-    def __init__(self, node, driver_name: str) -> None:
-        self.title = f"{driver_name}: driver"
-        self.reports: list[tuple[float, dict[str, str]]] = []
+    def __init__(self, node, titles: set[str], convert=float) -> None:
+        self.titles, self.convert = titles, convert
+        self.reports: list[tuple[float, dict]] = []
         node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_report, 50)
 
     def on_report(self, msg: DiagnosticArray) -> None:
-        for status in msg.status:
-            if status.name == self.title:
-                self.reports.append((time.monotonic(), {kv.key: kv.value for kv in status.values}))
-
-
-class SimReports:
-    """The simulator's timing and command-latency reports, by wall-clock receive time."""
-
-    def __init__(self, node, sim_name: str) -> None:
-        self.titles = {f"{sim_name}: {title}" for title in TIMING_REPORTS}
-        self.reports: list[tuple[float, dict[str, float]]] = []
-        node.create_subscription(DiagnosticArray, names.DIAGNOSTICS_TOPIC, self.on_report, 50)
-
-    def on_report(self, msg: DiagnosticArray) -> None:
-        values: dict[str, float] = {}
+        values = {}
         for status in msg.status:
             if status.name in self.titles:
-                values.update({kv.key: float(kv.value) for kv in status.values})
+                values.update({kv.key: self.convert(kv.value) for kv in status.values})
         if values:
             self.reports.append((time.monotonic(), values))
-
-    def window(self, t0: float) -> list[dict[str, float]]:
-        return [v for t, v in self.reports if t >= t0]
 
 
 def cpu_seconds(pid: int) -> float:
@@ -102,8 +84,11 @@ def measure(
             launches, namespace, Path(logs), 120.0, say=lambda _: None, realtime=realtime
         )
         node = rclpy.create_node("bench_probe", namespace=namespace)
-        reports = SimReports(node, f"{namespace}/sim_node")
-        driver = DriverReports(node, f"{namespace}/stg_driver_node")
+        # the simulator's timing and command latency; the driver's own counters: whether the
+        # controller's commands reached the arm (a tripped watchdog answers every cycle with
+        # zero currents at once, which would pass for a fast loop)
+        reports = Reports(node, {f"{namespace}/sim_node: {title}" for title in TIMING_REPORTS})
+        driver = Reports(node, {f"{namespace}/stg_driver_node: driver"}, str)
         executor = EventsExecutor()
         executor.add_node(node)
         try:

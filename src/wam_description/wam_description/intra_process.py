@@ -74,10 +74,6 @@ def enable() -> None:
     _STATE.enabled = True
 
 
-def enabled() -> bool:
-    return _STATE.enabled
-
-
 def publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> Any:
     """``node.create_publisher(msg_type, topic, qos)``, delivering in-process too when
     intra-process delivery is on (an :class:`IntraPublisher`)."""
@@ -127,33 +123,29 @@ def dispatched(callback: Callback) -> Callback:
     def run(data: bytes) -> None:
         if _STATE.dispatching:  # a spin within a callback: the outer one delivers
             callback(data)
-            return
-        _STATE.dispatching = True
-        try:
-            callback(data)
-            _drain()
-        finally:
-            _STATE.dispatching = False
-            _STATE.queue.clear()
+        else:
+            _dispatch(callback, data)
 
     return run if _STATE.enabled else callback
 
 
 def _deliver(callbacks: list[Callback], data: bytes) -> None:
-    queue = _STATE.queue
-    for callback in callbacks:
-        queue.append((callback, data))
+    _STATE.queue.extend((callback, data) for callback in callbacks)
     if not _STATE.dispatching:  # published from a timer or service callback: deliver now
-        _STATE.dispatching = True
-        try:
-            _drain()
-        finally:
-            _STATE.dispatching = False
-            queue.clear()
+        _dispatch()
 
 
-def _drain() -> None:
+def _dispatch(first: Callback | None = None, data: bytes = b"") -> None:
+    """Run ``first`` (if any), then every queued delivery in order, including those the
+    deliveries cause; the queue is empty afterwards, also after an exception."""
     queue = _STATE.queue
-    while queue:
-        callback, data = queue.popleft()
-        callback(data)
+    _STATE.dispatching = True
+    try:
+        if first is not None:
+            first(data)
+        while queue:
+            callback, message = queue.popleft()
+            callback(message)
+    finally:
+        _STATE.dispatching = False
+        queue.clear()

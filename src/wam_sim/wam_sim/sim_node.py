@@ -46,13 +46,12 @@ makes the current cycle integrate at once with it held, a speculation (counted a
 ``speculations``) that the cycle's own answer replaces if it comes before the deadline
 (``Simulator.snapshot``/``restore``). Without it a late answer made the next deadline
 integrate before sending the sensors, 0.2–0.5 ms late, which left the next answer too
-little time: misses came in runs of up to 18 cycles.
-Missed periods are caught up (at most ``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed
-periods − released cycles, and the cycles integrated with a command that does not answer
-them count as stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle``
-older than the cycle). In both modes /diagnostics reports the latency from sending a
-cycle's sensors to receiving the command that answers it (p50/p99/max over the last 1000
-answers, ``loop_timing``).
+little time: misses came in runs of up to 18 cycles. Missed periods are caught up (at most
+``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released cycles, and the
+cycles integrated with a command that does not answer them count as stale-command steps (a
+missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the cycle). In both
+modes /diagnostics reports the latency from sending a cycle's sensors to receiving the
+command that answers it (p50/p99/max over the last 1000 answers, ``loop_timing``).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
 subscriber kind can match; a recorder lagging up to a second loses nothing), the command
