@@ -246,3 +246,26 @@ def test_ripple_table_cancels_the_predicted_ripple_before_the_clamp():
     driver.sample(20)
     driver.command(20, [120.0, 0.0, 0.0, 0.0])  # beyond M1's cable limit: clamped
     assert driver.output.clamps["cable_limit"][0] == 1
+
+
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(
+    gain=st.floats(0.05, 10.0),
+    fraction=st.floats(0.05, 1.0),
+    scale=st.sampled_from([0.1, 1.0, 3.0, 30.0]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_codes_are_the_nearest_within_the_limits(gain, fraction, scale, seed):
+    """For any gain, limit fraction and command (beyond the limits too): the code's current
+    never exceeds the limit, and it is the code nearest the clamped current, or one step
+    nearer zero where rounding would step over the limit."""
+    output = MotorOutput(TR, gain, fraction)
+    currents = np.random.default_rng(seed).normal(0.0, scale, 4) * output.current_limit
+    codes = output.codes_for(TR.joint_torques_from_currents(currents))
+    got, limit = output.currents_of(codes), output.current_limit
+    step = gain * VOLTS_PER_CODE
+    assert np.all(np.abs(got) <= limit)
+    target = np.clip(currents, -limit, limit)
+    nearest = np.abs(got - target) <= step / 2 + 1e-12
+    stepped_back = (np.abs(target) + step / 2 > limit) & (np.abs(got - target) <= step + 1e-12)
+    assert np.all(nearest | stepped_back)
