@@ -188,3 +188,33 @@ def test_falling_tip_hits_the_plane_and_stays():
         sim.step(hold + push)
     assert sim.gaps()[0] == pytest.approx(0.0, abs=1e-6)
     assert sim.sample.forces[0] > 0.0
+
+
+def test_rk4_stage_rows_are_the_classical_method():
+    """Integrator._rk4 (stage states as products with rk4_coefficients) equals the textbook
+    RK4 on ``x = [q; q̇]`` for a nonlinear ``q̈ = f(q, q̇)``, at seeded random states and steps."""
+    sim, rng = Simulator(SimulatorConfig()), np.random.default_rng(5)
+    integrator = sim.integrator
+    K, D = rng.uniform(1.0, 50.0, 4), rng.uniform(0.0, 5.0, 4)
+
+    def f(q, v, tau, evaluated=False):
+        return tau - K * np.sin(q) - D * v * np.abs(v)
+
+    integrator.derivative = f
+    for _ in range(20):
+        q, v, tau = rng.normal(size=4), rng.normal(size=4), rng.normal(size=4)
+        h = float(rng.choice([integrator.period, rng.uniform(1e-5, 2e-3)]))
+        q1, v1, a4 = integrator._rk4(q, v, tau, h, f(q, v, tau))
+
+        def slope(x, tau=tau):
+            return np.concatenate((x[4:], f(x[:4], x[4:], tau)))
+
+        x = np.concatenate((q, v))
+        k1 = slope(x)
+        k2 = slope(x + 0.5 * h * k1)
+        k3 = slope(x + 0.5 * h * k2)
+        x4 = x + h * k3
+        k4 = slope(x4)
+        expected = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        np.testing.assert_allclose(np.concatenate((q1, v1)), expected, rtol=1e-13, atol=1e-15)
+        np.testing.assert_allclose(a4, k4[4:], rtol=1e-13, atol=1e-15)

@@ -220,9 +220,11 @@ class ContactDynamics:
         contacts = self.contacts
         if not evaluated:
             contacts.evaluate(self.data, q, v)
-        rows, drift = contacts.rows, self.stabilised_drift()
-        if not self._all_active:
-            rows, drift = rows[active], drift[active]
+        drift = self._stabilisation.dot(contacts.state)  # stabilised_drift(), inlined
+        if self._all_active:
+            rows = contacts.rows
+        else:
+            rows, drift = contacts.rows[active], drift[active]
         # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
         # forwardDynamics on the terms evaluate computed) is the complementarity solution.
         # Otherwise (or with dependent rows) solve the LCP.
@@ -232,7 +234,10 @@ class ContactDynamics:
             a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
             lam = self.data.lambda_c.tolist()
             if min(lam) >= 0.0:  # (a NaN here makes q̈ NaN, which the step rejects)
-                self._store_forces(active, lam)
+                if self._all_active:
+                    self.forces[:] = lam
+                else:
+                    self._store_forces(active, lam)
                 return a.copy()
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
@@ -299,6 +304,28 @@ class Step(NamedTuple):
     impacts: tuple[Impact, ...]
 
 
+def rk4_coefficients(h: float) -> np.ndarray:
+    """Classical RK4 for ``q̈ = f(q, q̇)`` on the rows ``[q, q̇, q̈₁, q̈₂, q̈₃, q̈₄]``: the 2×6
+    matrices giving ``[q; q̇]`` at stages 2, 3, 4 and at the end of a step of length ``h``.
+
+    With ``k_i = [q̇_i; q̈_i]``: ``q̇₂ = q̇ + h/2 q̈₁``, ``q̇₃ = q̇ + h/2 q̈₂``, ``q̇₄ = q̇ + h q̈₃``,
+    so ``q₃ = q + h/2 q̇ + h²/4 q̈₁``, ``q₄ = q + h q̇ + h²/2 q̈₂`` and the step
+    ``q⁺ = q + h q̇ + h²/6 (q̈₁ + q̈₂ + q̈₃)``, ``q̇⁺ = q̇ + h/6 (q̈₁ + 2 q̈₂ + 2 q̈₃ + q̈₄)``.
+    """
+    half, sq = 0.5 * h, h * h
+    return np.array(
+        [
+            [[1.0, half, 0.0, 0.0, 0.0, 0.0], [0.0, 1.0, half, 0.0, 0.0, 0.0]],
+            [[1.0, half, sq / 4.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, half, 0.0, 0.0]],
+            [[1.0, h, 0.0, sq / 2.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0, h, 0.0]],
+            [
+                [1.0, h, sq / 6.0, sq / 6.0, sq / 6.0, 0.0],
+                [0.0, 1.0, h / 6.0, h / 3.0, h / 3.0, h / 6.0],
+            ],
+        ]
+    )
+
+
 class Integrator:
     """RK4 over one control period with sub-steps; drive torque held, friction per stage,
     rigid impacts located within the sub-step."""
@@ -317,9 +344,21 @@ class Integrator:
             raise ValueError(f"substeps must be >= 1, got {substeps}")
         self.dynamics = dynamics
         self.period = float(period)
-        self.substeps = int(substeps)
         self.friction = friction
         self.stops = stops
+        self._stages = np.zeros((6, dynamics.model.nv))
+        self.substeps = substeps
+
+    @property
+    def substeps(self) -> int:
+        """RK4 sub-steps per control period."""
+        return self._substeps
+
+    @substeps.setter
+    def substeps(self, substeps: int) -> None:
+        self._substeps = int(substeps)
+        self._h = self.period / self._substeps
+        self._coefficients = rk4_coefficients(self._h)
 
     def derivative(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, evaluated: bool = False
@@ -343,19 +382,20 @@ class Integrator:
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float, a1: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """One RK4 step of length ``h`` from ``(q, q̇)`` with first stage ``a1``; also
-        returns the last stage's acceleration. On the stacked state ``x = [q; q̇]`` and stage
-        slopes ``k = [q̇; q̈]``: fewer, larger array operations."""
-        n, half = len(q), 0.5 * h
-        x, k1 = np.concatenate((q, v)), np.concatenate((v, a1))
-        x2 = x + half * k1
-        k2 = np.concatenate((x2[n:], self.derivative(x2[:n], x2[n:], tau)))
-        x3 = x + half * k2
-        k3 = np.concatenate((x3[n:], self.derivative(x3[:n], x3[n:], tau)))
-        x4 = x + h * k3
-        a4 = self.derivative(x4[:n], x4[n:], tau)
-        k23 = k2 + k3
-        x = x + (h / 6.0) * (k1 + k23 + k23 + np.concatenate((x4[n:], a4)))
-        return x[:n], x[n:], a4
+        returns the last stage's acceleration.
+
+        The classical RK4 stages of ``ẋ = [q̇; q̈]`` written on the rows ``[q, q̇, q̈₁ … q̈₄]``
+        of :attr:`_stages`: each stage state, and the result, is one product with the
+        coefficients of :func:`rk4_coefficients` (few small array operations per stage).
+        """
+        stages = self._stages
+        coefficients = self._coefficients if h == self._h else rk4_coefficients(h)
+        stages[0], stages[1], stages[2] = q, v, a1
+        for k in range(3):
+            x = coefficients[k].dot(stages)
+            stages[3 + k] = self.derivative(x[0], x[1], tau)
+        x = coefficients[3].dot(stages)
+        return x[0], x[1], stages[5].copy()
 
     def _locate_impact(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, a1: np.ndarray, h: float
@@ -408,7 +448,7 @@ class Integrator:
         state is within O(h²) of it; re-evaluating there would cost a fifth dynamics solve),
         and the impacts located within the period.
         """
-        h_nominal = self.period / self.substeps
+        h_nominal = self._h
         rigid = self.dynamics.rigid
         impacts: list[Impact] = []
         elapsed, start, start_v, a4 = 0.0, None, v, None
