@@ -9,14 +9,16 @@ from wam_description.fixed_layout import subscribe
 
 
 class DdsPublisher:
-    def __init__(self, topic: str) -> None:
-        self.topic_name, self.sent = topic, []
+    def __init__(self, topic: str, readers: int = 2, qos=None) -> None:
+        self.topic_name, self.sent, self.readers = topic, [], readers  # e.g. a recorder and
+        if qos is not None:  # `ros2 topic echo`
+            self.qos_profile = qos
 
     def publish(self, msg) -> None:
         self.sent.append(msg)
 
     def get_subscription_count(self) -> int:
-        return 2  # e.g. a recorder and `ros2 topic echo`
+        return self.readers
 
 
 class Node:
@@ -157,3 +159,26 @@ def test_a_subscription_made_after_connect_is_matched_at_once(registry):
     pub.publish(JointState(position=[5.0, 6.0, 7.0, 8.0]))  # a message object: serialized
     np.testing.assert_array_equal(received[0].position, [5.0, 6.0, 7.0, 8.0])
     assert node.dds_subscriptions == []
+
+
+@pytest.mark.parametrize("durability", ["volatile", "transient_local"])
+def test_without_a_dds_reader_nothing_is_written_to_dds_unless_latched(registry, durability):
+    """As rclcpp: the inter-process write happens only while a DDS reader is matched (a
+    recorder starting later gets every message from its match on); transient-local
+    publishers always write, for late joiners."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    qos = QoSProfile(depth=1, durability=DurabilityPolicy[durability.upper()])
+    driver, estimator, received = Node(), Node(), []
+    driver.create_publisher = lambda msg_type, topic, q: DdsPublisher(
+        driver.resolve_topic_name(topic), readers=0, qos=qos
+    )
+    subscribe(estimator, loop_messages.joint_states(), "joint_states", received.append, 1)
+    pub = intra_process.publisher(driver, JointState, "joint_states", qos)
+    intra_process.connect()
+    first, second = joint_states([0.1, 0.2, 0.3, 0.4]), joint_states([0.5, 0.6, 0.7, 0.8])
+    pub.publish(first)
+    pub.publisher.readers = 1  # e.g. `ros2 bag record` matched
+    pub.publish(second)
+    assert pub.publisher.sent == ([first, second] if durability == "transient_local" else [second])
+    assert len(received) == 2  # in-process delivery does not depend on DDS readers

@@ -5,8 +5,11 @@ process (``wam_bringup node_container``, like a component container), a message 
 publishes on a topic another of them subscribes to is handed to the subscriber's callback
 in the process, without Fast DDS' intra-process path and the executor's take and dispatch,
 which cost ~40 µs of CPU per message here (README: process layout). The publication over DDS
-still happens, so every other process (recorders, ``ros2 topic echo``, the simulator) sees
-every message exactly as before.
+happens whenever a DDS reader is matched (as rclcpp publishes inter-process only when
+``get_subscription_count()`` exceeds the intra-process subscriptions), so every other process
+(recorders, ``ros2 topic echo``, the simulator) sees every message exactly as before, and a
+topic nobody outside reads costs no DDS write; transient-local publishers always write, so
+late joiners get their history.
 
 Semantics, as rclcpp's with intra-process communication on:
 
@@ -29,6 +32,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import serialize_message
 
 Callback = Callable[[bytes], None]
@@ -41,9 +45,12 @@ class IntraPublisher:
     def __init__(self, publisher: Any) -> None:
         self.publisher = publisher
         self.local: list[Callback] = []
+        qos = getattr(publisher, "qos_profile", None)
+        self._latched = qos is not None and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
 
     def publish(self, msg: Any) -> None:
-        self.publisher.publish(msg)
+        if self._latched or self.publisher.get_subscription_count():  # a DDS reader is matched
+            self.publisher.publish(msg)
         if self.local:
             _deliver(self.local, msg if isinstance(msg, bytes) else serialize_message(msg))
 
