@@ -145,3 +145,28 @@ def test_accesses_outside_the_card_do_not_reach_it():
     assert emulator.inb(0x1FF) == 0xFF and emulator.inb(0x620) == 0xFF
     emulator.outw(0x1234, 0x1F0)
     assert (emulator.dac_words == DAC_ZERO_CODE).all()
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 0x1F), st.integers(0, 0xFFFF), st.booleans()),
+        min_size=1,
+        max_size=40,
+    )
+)
+def test_word_and_byte_accesses_give_the_same_registers(accesses):
+    """The emulator's one-look-up paths (counter registers, DAC words by ``outw``) answer as
+    byte-wise ISA accesses do: a word is its low byte at the port, then its high byte at the
+    next; any mix of word and byte writes and reads leaves the same DAC words and reads."""
+    words, pairs = EmulatedServoToGo(), EmulatedServoToGo()
+    for offset, value, read in accesses:
+        port = 0x200 + offset
+        if read:
+            assert words.inb(port) == pairs.inb(port)
+            continue
+        words.outw(value, port)
+        pairs.outb(value & 0xFF, port)
+        pairs.outb(value >> 8, port + 1)
+        assert words.dac_words.tolist() == pairs.dac_words.tolist()
+    np.testing.assert_array_equal(words.dac_voltages(4), pairs.dac_voltages()[:4])

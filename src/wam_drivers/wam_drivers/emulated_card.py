@@ -18,6 +18,7 @@ Its two sides:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +30,6 @@ from wam_drivers.servotogo import (
     BRDTST,
     COUNTER_BITS,
     DAC_BASE,
-    DAC_MAX_CODE,
     DAC_ZERO_CODE,
     ICR,
     ICR_ENABLE_INPUTS,
@@ -49,6 +49,13 @@ from wam_drivers.servotogo import (
 )
 
 COUNTER_SPAN = 1 << COUNTER_BITS
+
+
+def _reads_zero() -> int:
+    """A read of an LS7166 control register (write-only): the bus reads 0."""
+    return 0
+
+
 SERIAL = {1: 0x75, 2: 0x74}
 EDGES_PER_COUNT = {1: 4, 2: 2, 3: 1}  # QR mode bits: ×1, ×2, ×4 quadrature
 
@@ -115,6 +122,13 @@ class EmulatedServoToGo:
         self.counters = [LS7166() for _ in range(MAX_AXES)]
         self._dac_words = [DAC_ZERO_CODE] * MAX_AXES
         self._counter_registers = [self._counter_register(offset) for offset in range(DAC_BASE)]
+        # the registers of every cycle (counters, DAC words) as one look-up per access
+        self._readers: dict[int, Callable[[], int]] = {}
+        self._writers: dict[int, Callable[[int], None]] = {}
+        for offset, (counter, is_control) in enumerate(self._counter_registers):
+            self._readers[base + offset] = _reads_zero if is_control else counter.read
+            self._writers[base + offset] = counter.command if is_control else counter.write
+        self._dac_ports = {base + DAC_BASE + 2 * axis: axis for axis in range(MAX_AXES)}
         self._bytes: dict[int, int] = {}
         self._serial_bit = 0
         self._port_d_is_output = False
@@ -132,10 +146,10 @@ class EmulatedServoToGo:
         return self.counters[2 * pair + within % 2], within >= 2
 
     def inb(self, port: int) -> int:
+        reader = self._readers.get(port)
+        if reader is not None:  # a counter register
+            return reader()
         offset = port - self.base
-        if 0 <= offset < DAC_BASE:  # the counters, read every cycle: one table look-up
-            counter, is_control = self._counter_registers[offset]
-            return 0 if is_control else counter.read()
         if not 0 <= offset < ADDRESS_SPAN:
             return 0xFF  # nothing drives the ISA bus
         if offset < DAC_BASE + 2 * MAX_AXES:
@@ -149,17 +163,15 @@ class EmulatedServoToGo:
         return self._bytes.get(offset, 0)
 
     def outb(self, value: int, port: int) -> None:
+        writer = self._writers.get(port)
+        if writer is not None:  # a counter register
+            writer(value & 0xFF)
+            return
         offset = port - self.base
         if not 0 <= offset < ADDRESS_SPAN:
             return
         value &= 0xFF
-        if offset < DAC_BASE:
-            counter, is_control = self._counter_registers[offset]
-            if is_control:
-                counter.command(value)
-            else:
-                counter.write(value)
-        elif offset < DAC_BASE + 2 * MAX_AXES:
+        if DAC_BASE <= offset < DAC_BASE + 2 * MAX_AXES:
             axis, high = divmod(offset - DAC_BASE, 2)
             shift = 8 * high
             word = self._dac_words[axis]
@@ -176,6 +188,10 @@ class EmulatedServoToGo:
         return self.inb(port) | (self.inb(port + 1) << 8)
 
     def outw(self, value: int, port: int) -> None:
+        axis = self._dac_ports.get(port)
+        if axis is not None:  # a DAC word: its two bytes at once (what the two writes give)
+            self._dac_words[axis] = value & 0xFFFF
+            return
         self.outb(value & 0xFF, port)
         self.outb((value >> 8) & 0xFF, port + 1)
 
@@ -195,9 +211,9 @@ class EmulatedServoToGo:
             delta = (now - before) % span  # the shortest way round the wrap
             counter.move(delta - span if delta >= span // 2 else delta)
 
-    def dac_voltages(self) -> NDArray:
-        """Output voltages of the eight DACs."""
-        return dac_volts(self.dac_words & DAC_MAX_CODE)
+    def dac_voltages(self, count: int = MAX_AXES) -> NDArray:
+        """Output voltages of the first ``count`` DACs (all eight by default)."""
+        return dac_volts(np.array(self._dac_words[:count]))
 
     @property
     def amplifiers_enabled(self) -> bool:
@@ -216,4 +232,4 @@ class SimulatedAmplifiers:
     def currents(self, card: EmulatedServoToGo) -> NDArray:
         if not card.amplifiers_enabled:
             return np.zeros(self.motors)
-        return self.gain * card.dac_voltages()[: self.motors]
+        return self.gain * card.dac_voltages(self.motors)

@@ -175,8 +175,9 @@ class ServoToGoCard:
     # --- outputs -----------------------------------------------------------------------
     def write_dac_codes(self, codes: NDArray) -> None:
         """Write one 13-bit code to each DAC (see :func:`dac_codes`)."""
-        for port, code in zip(self._dacs, codes, strict=True):
-            self.io.outw(int(code) & DAC_MAX_CODE, port)
+        outw = self.io.outw
+        for port, code in zip(self._dacs, np.asarray(codes, dtype=np.int64).tolist(), strict=True):
+            outw(code & DAC_MAX_CODE, port)
 
     def set_amplifiers_enabled(self, enabled: bool) -> None:
         """Drive the amplifier-enable line (port D bit 0)."""
