@@ -145,9 +145,10 @@ def row(n: int, args, model, planner: Planner, start: np.ndarray, goal: np.ndarr
     per_iteration = float(np.mean([r.seconds for r in direct.log if r.step > 0]))
     guess = curve(Discretization(problem, n).times[1:-1])
     started = time.perf_counter()
-    runs = [solve_with_ipopt(model, request, guess)]
+    same = {"limits": planner.bounds(request), "velocity_penalty": planner.velocity_penalty()}
+    runs = [solve_with_ipopt(model, request, guess, **same)]
     setup = time.perf_counter() - started - runs[0].seconds
-    runs += [solve_with_ipopt(model, request, guess) for _ in range(args.repeats - 1)]
+    runs += [solve_with_ipopt(model, request, guess, **same) for _ in range(args.repeats - 1)]
     ipopt_time = min(run.seconds for run in runs)
     line = (
         f"{n:4d} {ours_time:7.3f} {ours.iterations:3d} {direct_time:8.3f} "
@@ -205,7 +206,13 @@ def ipopt(planner: Planner, request):
         guess = planner.initial_guess(problem, request.surface)(disc.times[1:-1])
     except ProjectionError:
         return None
-    return solve_with_ipopt(planner.model, request, guess)
+    return solve_with_ipopt(
+        planner.model,
+        request,
+        guess,
+        limits=planner.bounds(request),
+        velocity_penalty=planner.velocity_penalty(),
+    )
 
 
 def robustness(per_kind: int, seed: int) -> None:

@@ -71,10 +71,13 @@ def solve_with_ipopt(
     guess: NDArray,
     tolerance: float = 1e-10,
     limits: tuple[NDArray, NDArray] | None = None,
+    velocity_penalty: tuple[float, NDArray] | None = None,
 ) -> IpoptResult:
     """Solve P2.6 for ``request`` on its ``partitions`` from interior knots ``guess``.
 
-    ``limits`` (lower, upper) replace the model's joint limits when given.
+    ``limits`` (lower, upper) replace the model's joint limits when given;
+    ``velocity_penalty`` (w, u) adds w Σⱼ max(0, |q̇ⱼ|/uⱼ − 1)³ to L₁ (the planner's
+    :class:`~wam_planner.lagrangians.VelocityPenalty`).
     """
     n, nq = request.partitions, model.nq
     h = request.duration / n
@@ -83,9 +86,12 @@ def solve_with_ipopt(
     q, v = ca.SX.sym("q", nq), ca.SX.sym("v", nq)
     p, _ = kinematics(q)
     pd = ca.jacobian(p, q) @ v
-    velocity_term = ca.Function(
-        "l1", [q, v], [w.ee_speed * ca.dot(pd, pd) + w.joint_speed * ca.dot(v, v)]
-    )
+    l1 = w.ee_speed * ca.dot(pd, pd) + w.joint_speed * ca.dot(v, v)
+    if velocity_penalty is not None:
+        weight, speeds = velocity_penalty
+        excess = ca.fmax(0.0, ca.fabs(v) / ca.DM(speeds) - 1.0)
+        l1 += weight * ca.sum1(excess**3)
+    velocity_term = ca.Function("l1", [q, v], [l1])
     x = ca.SX.sym("x", nq * (n - 1))
     y = [ca.DM(request.start)] + [x[k * nq : (k + 1) * nq] for k in range(n - 1)]
     y.append(ca.DM(request.goal))

@@ -88,6 +88,35 @@ class WamKinematics:
         self._offsets = np.array([offset for _, offset in chain])
         self._recent: OrderedDict[tuple[bytes, bool], TipKinematics] = OrderedDict()
 
+    @functools.cached_property
+    def stretched_elbow(self) -> float:
+        """The last joint's angle q* at which the tip is farthest from the shoulder.
+
+        The shoulder is the origin of joint 2, where the axes of joints 1–3 meet, so the
+        shoulder–tip distance d depends on the last joint only, and d² = A + B cos(q − q*)
+        (a point turning about one axis): q* follows from d² at q = 0, π/2, π.
+        """
+        q = np.zeros((3, self.nq))
+        q[:, -1] = 0.0, 0.5 * np.pi, np.pi
+        p, _, _, _ = self.first_order(q)
+        shoulder = self._shoulder(q)
+        d2 = np.sum((p - shoulder) ** 2, axis=1)
+        return float(np.arctan2(d2[1] - 0.5 * (d2[0] + d2[2]), 0.5 * (d2[0] - d2[2])))
+
+    def elbow_branch(self, q: NDArray) -> NDArray:
+        """+1 or −1 per configuration (N, q): on which side of the stretched (q*) and folded
+        (q* + π) elbow the last joint is (0 exactly there).
+
+        With the tip held on a surface the branch can change only through those singular
+        configurations (the 4-DOF arm's self-motion keeps the shoulder–tip distance).
+        """
+        return np.sign(np.sin(q[:, -1] - self.stretched_elbow))
+
+    def _shoulder(self, q: NDArray) -> NDArray:
+        """The origins of joint 2 (N, 3) (fixed in the base when joint 1 turns about them)."""
+        rotation = self._rotations[0] @ _rz(q[:, 0])
+        return self._offsets[0] + rotation @ self._offsets[1]
+
     def position(self, q: NDArray) -> NDArray:
         """p(q) for a batch (N, q) → (N, 3)."""
         return self.first_order(q)[0]
@@ -132,6 +161,15 @@ class WamKinematics:
         if len(self._recent) > RECENT_RESULTS:
             self._recent.popitem(last=False)
         return result
+
+
+def _rz(angles: NDArray) -> NDArray:
+    """Rz(θ) for a batch of angles (N,) → (N, 3, 3)."""
+    cos, sin = np.cos(angles), np.sin(angles)
+    turn = np.zeros((angles.size, 3, 3))
+    turn[:, 0, 0], turn[:, 0, 1], turn[:, 1, 0], turn[:, 1, 1] = cos, -sin, sin, cos
+    turn[:, 2, 2] = 1.0
+    return turn
 
 
 def _serial_chain(model: pin.Model, frame: int) -> tuple[list[tuple[NDArray, NDArray]], tuple]:

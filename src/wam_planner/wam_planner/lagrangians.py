@@ -23,6 +23,30 @@ class SquaredNorm:
         return Derivatives(self.weight * np.einsum("kp,kp->k", z, z), gradient, hessian)
 
 
+class VelocityPenalty:
+    """w Σⱼ max(0, |żⱼ|/uⱼ − 1)³ with z = ẏ (an L₁ term): joint speeds beyond u.
+
+    §2.4.1 names joint velocity limits among the inequalities on the discrete joint
+    positions; here the differences of Eq. 2.3.15 are held near |ẏ*ₖ| ≤ u by this exterior
+    penalty (zero, with its derivatives, wherever |ẏ| ≤ u; twice continuously
+    differentiable), so that consecutive knots stay close enough for A2.3 to interpolate
+    them, and time scaling has at most a factor about max(u / q̇_max) left to do.
+    """
+
+    def __init__(self, weight: float, bound: NDArray) -> None:
+        self.weight, self.bound = float(weight), np.asarray(bound, float)
+
+    def __call__(self, t: NDArray, y: NDArray, z: NDArray) -> Derivatives:
+        count, p = z.shape
+        excess = np.maximum(0.0, np.abs(z) / self.bound - 1.0)
+        gradient = np.zeros((count, 2 * p))
+        gradient[:, p:] = 3.0 * self.weight * excess**2 * np.sign(z) / self.bound
+        hessian = np.zeros((count, 2 * p, 2 * p))
+        diagonal = 6.0 * self.weight * excess / self.bound**2
+        hessian[:, np.arange(p, 2 * p), np.arange(p, 2 * p)] = diagonal
+        return Derivatives(self.weight * np.sum(excess**3, axis=1), gradient, hessian)
+
+
 class TangentialAcceleration:
     """ÿᵀ(I − y yᵀ/yᵀy) ÿ, the squared tangential acceleration of Eq. 2.5.4 (Example 2.2)."""
 

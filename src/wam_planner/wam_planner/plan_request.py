@@ -123,8 +123,11 @@ def _within_limits(name: str, q: NDArray, lower: NDArray, upper: NDArray) -> Non
         )
 
 
-def _on_surface(name: str, q: NDArray, planner: Planner, target, project: bool, tol: float):
-    """q, or the nearest on-surface configuration (asked for, or a move of at most tol)."""
+def _on_surface(
+    name: str, q: NDArray, planner: Planner, target, project: bool, tol: float, of=None
+):
+    """q, or the nearest on-surface configuration (asked for, or a move of at most tol), in
+    piece ``of`` if given (:meth:`Planner.project`)."""
     distance = abs(float(SurfaceConstraint(planner.kinematics, target)(q[None]).value[0]))
     if distance > tol and not project:
         raise InputError(
@@ -134,7 +137,7 @@ def _on_surface(name: str, q: NDArray, planner: Planner, target, project: bool, 
     if distance <= 1e-12:
         return q
     try:
-        return planner.project(q, target)
+        return planner.project(q, target, of=of)
     except ProjectionError as err:
         raise InputError(f"{name}: {err}") from None
 
@@ -205,7 +208,7 @@ def plan_request(fields: RequestFields, planner: Planner, limits: RequestLimits)
         )  # fmt: skip
         goal = _on_surface(
             "goal_positions", goal, planner, target, fields.project_endpoints,
-            limits.surface_tolerance,
+            limits.surface_tolerance, planner.piece(start, target),
         )  # fmt: skip
         _tangent("start_velocities", start, v0, planner, target, limits.tangent_tolerance)
         _tangent("goal_velocities", goal, vn, planner, target, limits.tangent_tolerance)

@@ -7,6 +7,13 @@ stretches time linearly (:mod:`wam_planner.time_scaling`). Before it returns, th
 pass the usability checks of :mod:`wam_planner.usability`; every failure raises
 :class:`PlanningError` naming the stage.
 
+On a surface, P2.6's knots are kept in the start's piece of the on-surface configurations
+(elbow branch and shoulder side, :mod:`wam_planner.components`) by bounds on two joints, and
+a goal outside that piece is refused before Newton (no continuous trajectory reaches it);
+the knots' speeds are held near ``penalty_speed`` × the velocity limits by the
+:class:`~wam_planner.lagrangians.VelocityPenalty` in L₁. Both only act where the optimum
+would otherwise jump between two knots (Example 2.3 reaches neither).
+
 Attempts (the thesis leaves the initial guess open), in turn until Newton converges:
 
 1. the request's own initial trajectory (a warm start), if any, Newton at the final n;
@@ -40,10 +47,11 @@ from numpy.typing import NDArray
 from scipy.interpolate import interp1d
 
 from wam_description.model import WamModel
+from wam_planner.components import Piece, piece, piece_limits, room
 from wam_planner.constraints import box_bounds
 from wam_planner.interpolation import Interpolant, InterpolationError, Samples
 from wam_planner.kinematics import WamKinematics
-from wam_planner.lagrangians import SquaredNorm
+from wam_planner.lagrangians import SquaredNorm, VelocityPenalty
 from wam_planner.lifting import (
     LiftError,
     LiftSettings,
@@ -122,6 +130,10 @@ class PlannerSettings:
     limit_refinement_margin: float = 1e-3  # rad, beyond a sample's excess
     lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
     usability: Tolerances = field(default_factory=Tolerances)
+    branch_margin: float = 0.1  # rad, projections and knots stay this far inside a piece
+    # VelocityPenalty: weight, and the speeds (× the velocity limits) beyond which it acts
+    velocity_penalty: float = 100.0
+    penalty_speed: float = 2.0
 
 
 @dataclass
@@ -151,6 +163,8 @@ class Planner:
         """
         w = request.weights
         velocity_terms = [EndEffectorSpeed(self.kinematics, w.ee_speed), SquaredNorm(w.joint_speed)]
+        if self.settings.velocity_penalty > 0.0:
+            velocity_terms.append(VelocityPenalty(*self.velocity_penalty()))
         acceleration_terms = [SquaredNorm(w.joint_acceleration)]
         equalities = []
         if request.surface is not None:
@@ -158,12 +172,7 @@ class Planner:
             acceleration_terms.insert(
                 0, NormalAlignment(self.kinematics, request.surface, w.alignment)
             )
-        margins = np.zeros(self.model.nq) if margins is None else margins
-        inequalities = (
-            box_bounds(self.model.lower + margins, self.model.upper - margins)
-            if request.enforce_joint_limits
-            else []
-        )
+        inequalities = box_bounds(*self.bounds(request, margins))
         return VariationalProblem(
             0.0,
             request.duration,
@@ -177,20 +186,92 @@ class Planner:
             inequalities,
         )
 
-    def project(self, q: NDArray, surface: Plane | Sphere, start: NDArray | None = None) -> NDArray:
+    def velocity_penalty(self) -> tuple[float, NDArray]:
+        """(weight, speeds u) of the :class:`~wam_planner.lagrangians.VelocityPenalty` in P2.6."""
+        return (
+            self.settings.velocity_penalty,
+            self.settings.penalty_speed * self.settings.velocity_limit_fraction
+            * self.model.velocity_limit,
+        )  # fmt: skip
+
+    def project(
+        self,
+        q: NDArray,
+        surface: Plane | Sphere,
+        start: NDArray | None = None,
+        of: Piece | None = None,
+    ) -> NDArray:
         """The nearest configuration on ``surface`` inside the joint limits (searched from
-        ``start``, default q)."""
+        ``start``, default q) in piece ``of`` (:mod:`wam_planner.components`; default: the
+        nearest one's) at least ``branch_margin`` inside it: the nearest one if it is so,
+        else the result of a second search within the piece's bounds."""
         margin = self.settings.limit_margin
-        return nearest_on_surface(
-            SurfaceConstraint(self.kinematics, surface),
-            q,
-            self.model.lower + margin,
-            self.model.upper - margin,
-            start=start,
+        lower, upper = self.model.lower + margin, self.model.upper - margin
+        constraint = SurfaceConstraint(self.kinematics, surface)
+        nearest = nearest_on_surface(constraint, q, lower, upper, start=start)
+        of = of or self.piece(nearest, surface)
+        inside = self.settings.branch_margin + margin
+        if room(self.kinematics, of, nearest) >= inside:
+            return nearest
+        lower, upper = piece_limits(self.kinematics, of, float(nearest[-1]), lower, upper, inside)
+        if np.any(lower >= upper):
+            raise ProjectionError(f"{of} lies outside the joint limits")
+        start = np.clip(q if start is None else start, lower, upper)
+        return nearest_on_surface(constraint, q, lower, upper, start=start)
+
+    def piece(self, q: NDArray, surface: Plane | Sphere, enforce_limits: bool = True) -> Piece:
+        """The piece of on-surface configuration q (:func:`wam_planner.components.piece`)."""
+        lower, upper = self._limits(enforce_limits)
+        return piece(self.kinematics, surface, q, lower, upper)
+
+    def check_pieces(self, request: PlanRequest) -> None:
+        """Refuse a surface task whose goal is not in the start's piece of the on-surface
+        configurations (another elbow branch or shoulder side, :mod:`wam_planner.components`):
+        P2.6 may still have discrete optima, with two consecutive knots in different pieces,
+        but no continuous trajectory joins them on the surface."""
+        if request.surface is None:
+            return
+        of = self.piece(request.start, request.surface, request.enforce_joint_limits)
+        if room(self.kinematics, of, request.goal) > 0.0:
+            return
+        stretched = self.kinematics.stretched_elbow
+        raise PlanningError(
+            "projection",
+            f"the goal is not in the start's piece of the on-surface configurations (start: "
+            f"q2={request.start[1]:.4g}, q{self.model.nq}={request.start[-1]:.4g}; goal: "
+            f"q2={request.goal[1]:.4g}, q{self.model.nq}={request.goal[-1]:.4g} rad): on this "
+            f"surface no trajectory takes the elbow across the stretched arm "
+            f"(q{self.model.nq}={stretched:.4g} rad)"
+            + (" or q2 across 0 (the tip cannot be on it there)" if of.side else "")
+            + "; choose the goal in the start's piece",
         )
 
+    def _limits(self, enforce: bool, margins: NDArray | None = None):
+        """The joint limits of Eq. 2.5.5 tightened by ``margins``, or ±∞ if not ``enforce``."""
+        if not enforce:
+            return np.full(self.model.nq, -np.inf), np.full(self.model.nq, np.inf)
+        margins = np.zeros(self.model.nq) if margins is None else margins
+        return self.model.lower + margins, self.model.upper - margins
+
+    def bounds(self, request: PlanRequest, margins: NDArray | None = None):
+        """(lower, upper) on the knots of P2.6: :meth:`_limits` and, on a surface, the start's
+        piece (:mod:`wam_planner.components`), ``branch_margin`` inside it or half as far
+        as the nearer endpoint is.
+
+        A continuous on-surface path cannot leave the piece, but without these bounds the
+        knots of P2.6 can: its optimum may jump the elbow or the shoulder between two knots.
+        """
+        lower, upper = self._limits(request.enforce_joint_limits, margins)
+        if request.surface is None:
+            return lower, upper
+        of = self.piece(request.start, request.surface, request.enforce_joint_limits)
+        rooms = [room(self.kinematics, of, q) for q in (request.start, request.goal)]
+        margin = max(0.0, min(self.settings.branch_margin, 0.5 * min(rooms)))
+        return piece_limits(self.kinematics, of, float(request.start[-1]), lower, upper, margin)
+
     def initial_guess(self, problem: VariationalProblem, surface: Plane | Sphere | None):
-        """Straight joint-space knots, each moved to the nearest on-surface configuration.
+        """Straight joint-space knots, each moved to the nearest on-surface configuration in
+        the start's piece (:meth:`bounds`).
 
         Where the projection from a knot itself fails, it is started from the previous
         knot's projection instead (continuation along the line).
@@ -198,14 +279,15 @@ class Planner:
         line = linear_guess(problem)
         if surface is None:
             return line
+        of = self.piece(problem.y0, surface)
 
         def guess(t: NDArray) -> NDArray:
             knots, previous = [], problem.y0
             for q in line(t):
                 try:
-                    previous = self.project(q, surface)
+                    previous = self.project(q, surface, of=of)
                 except ProjectionError:
-                    previous = self.project(q, surface, start=previous)
+                    previous = self.project(q, surface, start=previous, of=of)
                 knots.append(previous)
             return np.array(knots)
 
@@ -265,11 +347,11 @@ class Planner:
         knots = np.clip(path.positions, self.model.lower + inside, self.model.upper - inside)
         return interp1d(times, knots, axis=0)
 
-    def _inside(self, guess, margins: NDArray | None):
-        """``guess`` clipped strictly inside the (tightened) joint limits."""
-        inside = self.settings.limit_margin + (0.0 if margins is None else margins)
-        lower, upper = self.model.lower + inside, self.model.upper - inside
-        return lambda t: np.clip(guess(t), lower, upper)
+    def _inside(self, guess, request: PlanRequest, margins: NDArray | None):
+        """``guess`` clipped strictly inside the (tightened) bounds of :meth:`bounds`."""
+        lower, upper = self.bounds(request, margins)
+        inside = self.settings.limit_margin
+        return lambda t: np.clip(guess(t), lower + inside, upper - inside)
 
     def _attempts(self, request: PlanRequest, problem: VariationalProblem, margins):
         """(name, Newton settings, initial curve) in the order of the module docstring."""
@@ -280,13 +362,13 @@ class Planner:
         )
         if request.initial_knots is not None:
             warm = interp1d(request.initial_times, request.initial_knots, axis=0)
-            yield "warm start", direct, self._inside(warm, margins)
+            yield "warm start", direct, self._inside(warm, request, margins)
         yield (
             "A2.2 from the straight line",
             self.settings.newton,
             self.initial_guess(problem, request.surface),
         )
-        line = self._inside(linear_guess(problem), margins)
+        line = self._inside(linear_guess(problem), request, margins)
         if request.surface is not None:
             yield "Newton at the final n from the straight line", direct, line
             try:
@@ -296,7 +378,7 @@ class Planner:
             yield (
                 "Newton at the final n from the lifted surface path",
                 direct,
-                self._inside(lifted, margins),
+                self._inside(lifted, request, margins),
             )
 
     def solve(self, request: PlanRequest, margins: NDArray | None = None) -> Solution:
@@ -344,6 +426,7 @@ class Planner:
 
         Raises :class:`PlanningError` with the failed stage.
         """
+        self.check_pieces(request)
         started = time.perf_counter()
         margins = np.zeros(self.model.nq)
         for _ in range(self.settings.limit_refinement_rounds + 1):
@@ -403,10 +486,9 @@ class Planner:
 
     def _warm(self, request: PlanRequest, solution: Solution, margins: NDArray) -> PlanRequest:
         """The request warm-started from ``solution``'s knots moved inside the tighter limits."""
-        inside = 1e-6
-        knots = np.clip(
-            solution.knots, self.model.lower + margins + inside, self.model.upper - margins - inside
-        )
+        lower, upper = self.bounds(request, margins)
+        inside = self.settings.limit_margin
+        knots = np.clip(solution.knots, lower + inside, upper - inside)
         knots[[0, -1]] = solution.knots[[0, -1]]
         return replace(request, initial_times=solution.times, initial_knots=knots)
 

@@ -2,8 +2,11 @@
 
 The robustness benchmark (``benchmarks/bench_planner.py``) and the property tests draw their
 tasks here, as a new user would pose them: uniform joint seeds inside the limits moved to the
-nearest on-surface configurations (``project_endpoints``), 4 s, the weights of Example 2.3,
-joint limits on, zero end velocities. Kinds:
+nearest on-surface configurations (``project_endpoints``), the goal's, as the node projects
+it, in the start's piece of the on-surface configurations (elbow branch and shoulder side,
+:mod:`wam_planner.components`: a goal in another piece has no continuous solution, and the
+planner refuses it, :meth:`Planner.check_pieces`), 4 s, the weights of Example 2.3, joint
+limits on, zero end velocities. Kinds:
 
 * ``sphere-near``, ``sphere-far``, ``sphere-across``: the Example 2.3 sphere, the tip on the
   side facing the base, on the far side, or from one to the other;
@@ -20,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from wam_planner.components import Piece
 from wam_planner.examples import example_2_3
 from wam_planner.planner import Planner, PlanRequest
 from wam_planner.projection import ProjectionError
@@ -70,10 +74,12 @@ def _seed(planner: Planner, rng: np.random.Generator, near_limit: bool) -> NDArr
     return q
 
 
-def _endpoint(planner, surface, rng, side: str | None, near_limit: bool) -> NDArray | None:
+def _endpoint(
+    planner, surface, rng, side: str | None, near_limit: bool, of: Piece | None = None
+) -> NDArray | None:
     for _ in range(ATTEMPTS):
         try:
-            q = planner.project(_seed(planner, rng, near_limit), surface)
+            q = planner.project(_seed(planner, rng, near_limit), surface, of=of)
         except ProjectionError:
             continue
         tip = planner.kinematics.position(q[None])[0]
@@ -91,9 +97,12 @@ def random_task(planner: Planner, kind: str, index: int, seed: int) -> Task | No
     first, second = sides.get(kind, (None, None))
     near_limit = kind == "limits"
     start = _endpoint(planner, surface, rng, first, near_limit)
+    if start is None:
+        return None
+    of = planner.piece(start, surface)
     for _ in range(10):
-        goal = _endpoint(planner, surface, rng, second, near_limit)
-        if start is None or goal is None:
+        goal = _endpoint(planner, surface, rng, second, near_limit, of)
+        if goal is None:
             return None
         tips = planner.kinematics.position(np.vstack([start, goal]))
         if np.linalg.norm(tips[1] - tips[0]) >= MIN_TIP_DISTANCE:

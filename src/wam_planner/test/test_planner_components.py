@@ -1,0 +1,102 @@
+"""Pieces of the on-surface configurations (elbow branch, shoulder side) and the velocity
+penalty of P2.6: seeded properties."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wam_description.model import shared_model
+from wam_planner.components import piece_limits, pole_on_surface, room
+from wam_planner.examples import example_2_3
+from wam_planner.lagrangians import VelocityPenalty
+from wam_planner.planner import Planner, PlanningError, PlanRequest
+from wam_planner.random_tasks import KINDS, random_task
+from wam_planner.surfaces import Plane
+from wam_planner.wam_costs import SurfaceConstraint
+
+
+@pytest.fixture(scope="module")
+def planner() -> Planner:
+    return Planner(shared_model("pawn"))
+
+
+def test_the_shoulder_tip_distance_depends_on_the_elbow_only_and_peaks_at_q_star(planner):
+    kin = planner.kinematics
+    rng = np.random.default_rng(3)
+    q = rng.uniform(planner.model.lower, planner.model.upper, (200, 4))
+    flat = q.copy()
+    flat[:, :3] = 0.0
+    distance = np.linalg.norm(kin.position(q), axis=1)  # the shoulder is the base origin
+    np.testing.assert_allclose(distance, np.linalg.norm(kin.position(flat), axis=1), atol=1e-12)
+    elbow = np.zeros((2001, 4))
+    elbow[:, 3] = kin.stretched_elbow + np.linspace(-np.pi, np.pi, 2001)
+    reach = np.linalg.norm(kin.position(elbow), axis=1)
+    assert abs(elbow[np.argmax(reach), 3] - kin.stretched_elbow) <= 2 * np.pi / 2000
+    # J loses rank at the stretched arm only on the elbow's side (branch boundary)
+    _, jac, _, _ = kin.first_order(elbow[[1000]] + [[0.3, 0.7, -0.2, 0.0]])
+    assert np.linalg.svd(jac[0], compute_uv=False)[-1] <= 1e-9
+
+
+def test_the_example_sphere_misses_the_pole_and_a_table_meets_it(planner) -> None:
+    kin, elbow = planner.kinematics, (planner.kinematics.stretched_elbow, np.pi)
+    assert not pole_on_surface(kin, example_2_3.sphere(), elbow)
+    assert pole_on_surface(kin, Plane([0.0, 0.0, 1.0], 0.3), elbow)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_random_endpoints_lie_inside_one_piece_and_on_the_surface(planner, kind) -> None:
+    task = random_task(planner, kind, 0, seed=1)
+    request = task.request
+    of = planner.piece(request.start, request.surface)
+    assert room(planner.kinematics, of, request.start) > 0.0
+    assert room(planner.kinematics, of, request.goal) > 0.0
+    lower, upper = planner.bounds(request)
+    for q in (request.start, request.goal):
+        assert np.all(q >= lower) and np.all(q <= upper)
+        assert abs(SurfaceConstraint(planner.kinematics, request.surface)(q[None]).value[0]) < 1e-9
+    guess = planner.initial_guess(planner.problem(request), request.surface)
+    knots = guess(np.linspace(0.0, request.duration, 17)[1:-1])
+    assert np.all(knots > lower) and np.all(knots < upper)
+
+
+def test_a_goal_in_another_piece_is_refused_before_newton(planner) -> None:
+    """Elbow across the stretched arm, or q₂ across the pole the sphere misses: no plan."""
+    sphere = example_2_3.sphere()
+    start = planner.project(example_2_3.START_SEED, sphere)
+    of = planner.piece(start, sphere)
+    lower, upper = piece_limits(planner.kinematics, of._replace(side=-of.side), start[-1],
+                                planner.model.lower, planner.model.upper, 0.1)  # fmt: skip
+    other_side = planner.project(np.clip(example_2_3.GOAL_SEED, lower, upper), sphere,
+                                 of=of._replace(side=-of.side))  # fmt: skip
+    other_elbow = planner.project(np.array([0.2, 0.8, 0.0, -0.5]), sphere)
+    zero = np.zeros(4)
+    for goal, pattern in ((other_side, "or q2 across 0"), (other_elbow, "stretched arm")):
+        assert room(planner.kinematics, of, goal) < 0.0
+        request = PlanRequest(start, goal, zero, zero, 2.0, sphere, example_2_3.WEIGHTS)
+        with pytest.raises(PlanningError, match=pattern) as err:
+            planner.plan(request)
+        assert err.value.stage == "projection"
+
+
+def test_velocity_penalty_is_zero_inside_and_matches_finite_differences() -> None:
+    bound = np.array([1.0, 2.0, 3.0, 4.0])
+    term = VelocityPenalty(100.0, bound)
+    rng = np.random.default_rng(5)
+    inside = rng.uniform(-1.0, 1.0, (50, 4)) * bound
+    d = term(np.zeros(50), np.zeros((50, 4)), inside)
+    assert not np.any(d.value) and not np.any(d.gradient) and not np.any(d.hessian)
+    z = rng.uniform(-3.0, 3.0, 4) * bound
+    d = term(np.zeros(1), np.zeros((1, 4)), z[None])
+    step = 1e-6
+    for j in range(4):
+        e = np.eye(4)[j] * step
+        up, down = (
+            term(np.zeros(1), np.zeros((1, 4)), (z + e)[None]),
+            term(np.zeros(1), np.zeros((1, 4)), (z - e)[None]),
+        )
+        assert d.gradient[0, 4 + j] == pytest.approx((up.value[0] - down.value[0]) / (2 * step))
+        np.testing.assert_allclose(
+            d.hessian[0, 4:, 4 + j], (up.gradient[0, 4:] - down.gradient[0, 4:]) / (2 * step),
+            rtol=1e-6, atol=1e-6,
+        )  # fmt: skip
