@@ -182,3 +182,80 @@ def test_without_a_dds_reader_nothing_is_written_to_dds_unless_latched(registry,
     pub.publish(second)
     assert pub.publisher.sent == ([first, second] if durability == "transient_local" else [second])
     assert len(received) == 2  # in-process delivery does not depend on DDS readers
+
+
+class Executor:
+    """What intra_process uses of an executor: create_task (the tasks run when the test
+    says, as an executor runs them after the callback that made them returns)."""
+
+    def __init__(self) -> None:
+        self.tasks = []
+
+    def create_task(self, task) -> None:
+        self.tasks.append(task)
+
+    def run(self) -> None:
+        tasks, self.tasks = self.tasks, []
+        for task in tasks:
+            task()
+
+
+def yielding_loop(registry, executor, failed=None):
+    """sensors (yielding, like the simulator's) → driver → command → sensors: a loop of
+    nodes in one process; the driver's callback is the DDS-free in-process input."""
+    from rclpy.task import Future
+
+    node, log = Node(), []
+    sensors = intra_process.publisher(node, JointState, "sensors", 1, yields=True)
+    command = intra_process.publisher(node, JointState, "command", 1)
+    layout = loop_messages.joint_states()
+
+    def on_sensors(msg):
+        log.append(("driver", float(msg.position[0])))
+        command.publish(joint_states([msg.position[0] + 1.0, 0, 0, 0]))
+
+    def on_command(msg):  # the simulator: integrates, then sends the next cycle's sensors
+        log.append(("sim", float(msg.position[0])))
+        sensors.publish(joint_states([msg.position[0], 0, 0, 0]))
+
+    subscribe(node, layout, "sensors", on_sensors, 1)
+    subscribe(node, layout, "command", on_command, 1)
+    failed = Future() if failed is None else failed
+    intra_process.connect(executor, failed)
+    return sensors, log, failed
+
+
+def test_a_yielding_publisher_gives_the_executor_the_thread_once_per_cycle(registry):
+    """Without yielding, a loop of in-process nodes would run in one dispatch for ever; the
+    simulator's sensors published within the chain wait for the executor (one task per
+    cycle), published from a timer they are delivered at once."""
+    executor = Executor()
+    sensors, log, _ = yielding_loop(registry, executor)
+    sensors.publish(joint_states([0.0, 0, 0, 0]))  # from a timer: at once, up to the yield
+    assert log == [("driver", 0.0), ("sim", 1.0)]
+    assert len(executor.tasks) == 1 and not registry.dispatching and not registry.queue
+    for _ in range(3):
+        executor.run()
+        assert len(executor.tasks) == 1  # the next cycle waits for the executor again
+    assert log[2:] == [("driver", 1.0), ("sim", 2.0), ("driver", 2.0), ("sim", 3.0),
+                       ("driver", 3.0), ("sim", 4.0)]  # fmt: skip
+
+
+def test_an_exception_in_a_yielded_delivery_reaches_the_failed_future(registry):
+    """An exception must not leave an executor task (an EventsExecutor crashes on one): it
+    completes the process' future, which run_node then raises."""
+    executor = Executor()
+    sensors, _, failed = yielding_loop(registry, executor)
+    node = Node()
+    subscribe(node, loop_messages.joint_states(), "sensors", lambda msg: 1 / 0, 1)
+    intra_process.connect(executor, failed)
+    with pytest.raises(ZeroDivisionError):  # from a timer: raised where it was published
+        sensors.publish(joint_states([0.0, 0, 0, 0]))
+    registry.deferred.clear()
+    executor.tasks.clear()
+    registry.dispatching = True  # now as inside a delivery chain
+    sensors.publish(joint_states([5.0, 0, 0, 0]))
+    registry.dispatching = False
+    executor.run()  # does not raise
+    assert isinstance(failed.exception(), ZeroDivisionError)
+    assert not registry.queue and not registry.deferred and not registry.dispatching

@@ -61,6 +61,7 @@ class JointFriction:
         self.enabled = False
         self._zero = np.zeros_like(self.viscous)
         self._damping = -self.viscous
+        self._inverse_speed = 1.0 / self.smoothing_speed
         self._coulomb_on = bool(np.any(self.coulomb != 0.0))
 
     def __call__(self, v: np.ndarray) -> np.ndarray:
@@ -68,7 +69,7 @@ class JointFriction:
             return self._zero
         if not self._coulomb_on:
             return self._damping * v
-        return -(self.viscous * v + self.coulomb * np.tanh(v / self.smoothing_speed))
+        return self._damping * v - self.coulomb * np.tanh(v * self._inverse_speed)
 
 
 class Actuators:
