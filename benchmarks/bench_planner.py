@@ -23,11 +23,14 @@ weights, n = 64, 1 kHz samples). Per task:
 
 * ours: :meth:`Planner.plan` (all initial curves, continuation, refinements, the final
   usability check); usable = it returned a plan, which then passes
-  :func:`wam_planner.usability.check` again here; Newton iterations and solve time;
-* IPOPT: the same discretized P2.6 at n = 64 from the same initial curve (the straight line
-  moved onto the surface, our first curve) at that n; solved = Solve_Succeeded; "A2.3" =
-  its knots can be interpolated on the surface by A2.3 (no change of self-motion branch
-  between two knots), the first condition of a usable plan.
+  :func:`wam_planner.usability.check` again here; Newton iterations, solve time (the time
+  in :meth:`Planner.solve`: initial curves and Newton, all attempts and rounds) and plan time
+  (the whole call);
+* IPOPT: the same discretized P2.6 at n = 64 (the planner's bounds, joint limits and the
+  start's piece, and its velocity penalty) from the same initial curve (the straight line
+  moved onto the surface, our first curve) at that n, the curve computed outside the timing;
+  solved = Solve_Succeeded; "A2.3" = its knots can be interpolated on the surface by A2.3 (no
+  change of self-motion branch between two knots), the first condition of a usable plan.
 
 Printed: one line per task, then the rates (usable, IPOPT solved, IPOPT solutions A2.3 can
 interpolate, usable among the tasks IPOPT solves and among those it solves with
@@ -220,13 +223,15 @@ def robustness(per_kind: int, seed: int) -> None:
     planner = Planner(shared_model("pawn"))
     tasks = random_tasks(planner, per_kind, seed)
     rows = []
-    print(f"{'task':>16} {'ours':>8} {'it':>4} {'solve s':>8} {'ipopt':>7} {'it':>5} {'s':>7} "
+    print(f"{'task':>16} {'ours':>8} {'it':>4} {'solve s':>8} {'plan s':>7} {'ipopt':>7} "
+          f"{'it':>5} {'s':>7} "
           f"{'A2.3':>5} {'dJ':>8}  stage")  # fmt: skip
     for task in tasks:
         request = task.request
         started = time.perf_counter()
         try:
             plan = planner.plan(request)
+            total = time.perf_counter() - started
             usable, stage = True, ""
             unsafe = not recheck(planner, request, plan)
             solve_time, iterations, cost = (
@@ -235,23 +240,24 @@ def robustness(per_kind: int, seed: int) -> None:
                 plan.solution.cost,
             )
         except PlanningError as err:
+            total = time.perf_counter() - started
             usable, unsafe, stage = False, False, err.stage
-            solve_time, iterations, cost = time.perf_counter() - started, 0, np.nan
+            solve_time, iterations, cost = planner.solve_seconds, 0, np.nan
         reference = ipopt(planner, request)
         solved = reference is not None and reference.status == "Solve_Succeeded"
         smooth = solved and interpolable(planner, request, reference.knots)
         ref_time = reference.seconds if reference is not None else np.nan
         ref_it = reference.iterations if reference is not None else 0
         difference = abs(cost - reference.cost) / abs(reference.cost) if solved else np.nan
-        rows.append((usable, unsafe, solved, smooth, solve_time, ref_time, difference))
+        rows.append((usable, unsafe, solved, smooth, solve_time, ref_time, difference, total))
         print(
             f"{task.kind + ' ' + str(task.index):>16} {'usable' if usable else 'failed':>8} "
-            f"{iterations:4d} {solve_time:8.3f} {'solved' if solved else 'failed':>7} "
+            f"{iterations:4d} {solve_time:8.3f} {total:7.3f} {'solved' if solved else 'failed':>7} "
             f"{ref_it:5d} {ref_time:7.3f} {'yes' if smooth else 'no':>5} {difference:8.1e}  "
             f"{stage}",
             flush=True,
         )
-    usable, unsafe, solved, smooth, ours_t, ref_t, diff = (
+    usable, unsafe, solved, smooth, ours_t, ref_t, diff, plan_t = (
         np.array(c) for c in zip(*rows, strict=True)
     )
     both = usable & solved
@@ -268,7 +274,8 @@ def robustness(per_kind: int, seed: int) -> None:
             f"{np.median(ours_t[both]):.3f} s, IPOPT {np.median(ref_t[both]):.3f} s, "
             f"ratio of medians {np.median(ours_t[both]) / np.median(ref_t[both]):.2f}, "
             f"median per-task ratio {np.median(ours_t[both] / ref_t[both]):.2f}; "
-            f"median |ΔJ′|/|J′| {np.nanmedian(diff[both]):.1e}"
+            f"median |ΔJ′|/|J′| {np.nanmedian(diff[both]):.1e}; median plan time (with "
+            f"A2.3, time scaling and the checks) {np.median(plan_t[both]):.3f} s"
         )
 
 

@@ -11,6 +11,7 @@ from wam_planner.components import piece_limits, pole_on_surface, room
 from wam_planner.examples import example_2_3
 from wam_planner.lagrangians import VelocityPenalty
 from wam_planner.planner import Planner, PlanningError, PlanRequest
+from wam_planner.projection import nearest_on_surface, nearest_on_surface_batch
 from wam_planner.random_tasks import KINDS, random_task
 from wam_planner.surfaces import Plane
 from wam_planner.wam_costs import SurfaceConstraint
@@ -100,3 +101,20 @@ def test_velocity_penalty_is_zero_inside_and_matches_finite_differences() -> Non
             d.hessian[0, 4:, 4 + j], (up.gradient[0, 4:] - down.gradient[0, 4:]) / (2 * step),
             rtol=1e-6, atol=1e-6,
         )  # fmt: skip
+
+
+def test_batch_projection_finds_the_nearest_on_surface_configurations(planner) -> None:
+    """Near the surface the batched KKT Newton agrees with SLSQP's nearest point."""
+    sphere = example_2_3.sphere()
+    constraint = SurfaceConstraint(planner.kinematics, sphere)
+    rng = np.random.default_rng(7)
+    task = random_task(planner, "sphere-across", 0, seed=0).request
+    seeds = np.linspace(task.start, task.goal, 30) + rng.normal(scale=0.05, size=(30, 4))
+    x, found = nearest_on_surface_batch(constraint, seeds)
+    assert found.sum() >= 25
+    assert np.max(np.abs(constraint(x[found]).value)) <= 1e-10
+    wide = np.full(4, 10.0)
+    for q, nearest in zip(seeds[found], x[found], strict=True):
+        np.testing.assert_allclose(
+            nearest, nearest_on_surface(constraint, q, -wide, wide), atol=1e-6
+        )

@@ -90,8 +90,9 @@ def test_a2_3_passes_through_the_knots_with_consistent_derivatives(planner) -> N
     assert np.max(np.abs(np.diff(s.positions, axis=0))) <= 0.01  # 0.25 ms apart: no jumps
 
 
-# a seeded random subset of the benchmark's tasks (see random_tasks), fast ones
-SUBSET = [("sphere-across", 0), ("table", 2)]
+# a seeded random subset of the benchmark's tasks (see random_tasks), fast ones; table 1
+# has samples near the end whose Hermite prediction is poor (lifted again by continuation)
+SUBSET = [("sphere-across", 0), ("table", 1), ("table", 2)]
 
 
 @pytest.mark.parametrize(("kind", "index"), SUBSET)

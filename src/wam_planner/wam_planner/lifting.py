@@ -32,7 +32,8 @@ knots; the hyperplane crossing does not.) It is computed by
 
 A whole sample grid is lifted in two passes: the sequential continuation on a coarse grid
 (:func:`continuation`), then all samples at once (vectorised) from the cubic Hermite
-prediction of the coarse points (:func:`correct`).
+prediction of the coarse points (:func:`correct`), continuation again for the few samples
+where that prediction is poor.
 """
 
 from __future__ import annotations
@@ -224,18 +225,28 @@ def correct(
     t: NDArray,
     settings: LiftSettings = LiftSettings(),
 ) -> LiftedPath:
-    """The lifted path at all times ``t`` at once, from the Hermite prediction of ``coarse``."""
+    """The lifted path at all times ``t`` at once, from the Hermite prediction of ``coarse``.
+
+    A sample whose corrector does not converge, or moves more than ``fine_correction`` from
+    the prediction (poor near a singular configuration, or another branch), is lifted again
+    by :func:`continuation` from the coarse point before it, which follows the branch.
+    """
     p, q_ref, nu = target(t), reference(t), direction(t)
     prediction = CubicHermiteSpline(coarse.times, coarse.positions, coarse.velocities)(t)
-    q, ok = newton_correct(kinematics, prediction, p[0], q_ref[0], nu[0], settings)
-    if not ok:
-        raise LiftError("the samples' correction did not converge")
-    moved = np.max(np.abs(q - prediction), axis=1)
-    worst = int(np.argmax(moved))
-    if moved[worst] > settings.fine_correction:
-        raise LiftError(
-            f"sample at t={t[worst]:.4g} s moved {moved[worst]:.3g} rad from its prediction "
-            "(another branch)"
+    q, _ = newton_correct(kinematics, prediction, p[0], q_ref[0], nu[0], settings)
+    _, residual = _gap(kinematics, q, p[0], q_ref[0], nu[0])
+    doubtful = (np.max(np.abs(residual), axis=1) > settings.tolerance) | (
+        np.max(np.abs(q - prediction), axis=1) > settings.fine_correction
+    )
+    before = np.clip(np.searchsorted(coarse.times, t, side="right") - 1, 0, coarse.times.size - 1)
+    for i in np.unique(before[doubtful]):
+        chosen = doubtful & (before == i)
+        times = np.concatenate([coarse.times[i : i + 1], t[chosen]])
+        if times[1] == times[0]:
+            times = times[1:]
+        path = continuation(
+            kinematics, target, reference, direction, times, coarse.positions[i], settings
         )
+        q[chosen] = path.positions[-int(np.count_nonzero(chosen)) :]
     qd, qdd = derivatives(kinematics, q, p, q_ref, nu)
     return LiftedPath(t, q, qd, qdd)

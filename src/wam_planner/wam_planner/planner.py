@@ -68,7 +68,11 @@ from wam_planner.newton import (
     solve,
 )
 from wam_planner.problem import ConstraintViolationError, VariationalProblem
-from wam_planner.projection import ProjectionError, nearest_on_surface
+from wam_planner.projection import (
+    ProjectionError,
+    nearest_on_surface,
+    nearest_on_surface_batch,
+)
 from wam_planner.surfaces import Plane, Sphere
 from wam_planner.time_scaling import scale_time, velocity_scale
 from wam_planner.usability import Expected, Tolerances, UnusablePlanError, check
@@ -141,7 +145,7 @@ class Plan:
     solution: Solution
     samples: Samples
     time_scale: float
-    solve_time: float  # s, Newton (all initial curves and rounds tried)
+    solve_time: float  # s, in Planner.solve: Newton (all initial curves and rounds tried)
 
     @property
     def duration(self) -> float:
@@ -155,6 +159,7 @@ class Planner:
     def __init__(self, model: WamModel, settings: PlannerSettings = PlannerSettings()) -> None:
         self.model, self.settings = model, settings
         self.kinematics = WamKinematics(model)
+        self.solve_seconds = 0.0  # s spent in :meth:`solve` (initial curves, Newton) so far
 
     def problem(self, request: PlanRequest, margins: NDArray | None = None) -> VariationalProblem:
         """Pr2.6: Eq. 2.5.8 with the surface constraint and, if asked, joint limits (2.5.5).
@@ -273,23 +278,33 @@ class Planner:
         """Straight joint-space knots, each moved to the nearest on-surface configuration in
         the start's piece (:meth:`bounds`).
 
-        Where the projection from a knot itself fails, it is started from the previous
-        knot's projection instead (continuation along the line).
+        All at once (:func:`~wam_planner.projection.nearest_on_surface_batch`); a knot whose
+        nearest point that does not find inside the limits and the piece is projected by
+        :meth:`project`, and where that fails from the knot itself, from the previous knot's
+        projection (continuation along the line).
         """
         line = linear_guess(problem)
         if surface is None:
             return line
         of = self.piece(problem.y0, surface)
+        constraint = SurfaceConstraint(self.kinematics, surface)
+        margin = self.settings.limit_margin
+        lower, upper = self.model.lower + margin, self.model.upper - margin
+        inside = self.settings.branch_margin + margin
 
         def guess(t: NDArray) -> NDArray:
-            knots, previous = [], problem.y0
-            for q in line(t):
-                try:
-                    previous = self.project(q, surface, of=of)
-                except ProjectionError:
-                    previous = self.project(q, surface, start=previous, of=of)
-                knots.append(previous)
-            return np.array(knots)
+            knots, found = nearest_on_surface_batch(constraint, line(t))
+            found &= np.all((knots >= lower) & (knots <= upper), axis=1)
+            found &= np.array([room(self.kinematics, of, q) >= inside for q in knots])
+            previous = problem.y0
+            for k, q in enumerate(line(t)):
+                if not found[k]:
+                    try:
+                        knots[k] = self.project(q, surface, of=of)
+                    except ProjectionError:
+                        knots[k] = self.project(q, surface, start=previous, of=of)
+                previous = knots[k]
+            return knots
 
         return guess
 
@@ -384,8 +399,16 @@ class Planner:
     def solve(self, request: PlanRequest, margins: NDArray | None = None) -> Solution:
         """Newton's method on P2.6 from each initial curve, then by continuation.
 
-        Raises :class:`ConvergenceError` (with the best residual) when all fail.
+        Raises :class:`ConvergenceError` (with the best residual) when all fail. The time it
+        takes is added to ``solve_seconds``.
         """
+        started = time.perf_counter()
+        try:
+            return self._solve(request, margins)
+        finally:
+            self.solve_seconds += time.perf_counter() - started
+
+    def _solve(self, request: PlanRequest, margins: NDArray | None) -> Solution:
         problem = self.problem(request, margins)
         errors, best, curves = [], np.inf, []
         for name, settings, guess in self._attempts(request, problem, margins):
@@ -427,7 +450,7 @@ class Planner:
         Raises :class:`PlanningError` with the failed stage.
         """
         self.check_pieces(request)
-        started = time.perf_counter()
+        self.solve_seconds = 0.0
         margins = np.zeros(self.model.nq)
         for _ in range(self.settings.limit_refinement_rounds + 1):
             try:
@@ -436,7 +459,6 @@ class Planner:
                 raise PlanningError("newton", str(err), err.residual) from None
             except (ConstraintViolationError, ProjectionError) as err:
                 raise PlanningError("projection", str(err)) from None
-            solve_time = time.perf_counter() - started
             request, solution, interpolant, samples = self._interpolate(request, solution, margins)
             excess = np.max(
                 np.maximum(
@@ -450,7 +472,7 @@ class Planner:
                 excess > 0.0, margins + excess + self.settings.limit_refinement_margin, margins
             )
             request = self._warm(request, solution, margins)
-        plan = self._time_scaled(request, solution, interpolant, samples, solve_time)
+        plan = self._time_scaled(request, solution, interpolant, samples, self.solve_seconds)
         self._check(request, plan.samples)
         return plan
 
