@@ -19,16 +19,11 @@ Semantics, as rclcpp's with intra-process communication on:
   not reach it (each loop topic has one publisher), and ``ros2 topic info`` does not list it;
 * every other subscription is a DDS subscription as without intra-process delivery;
 * deliveries are queued and run in order after the callback that published returns (so no
-  callback runs inside another), or at once when a timer or service callback published;
-* a *yielding* publisher (the one whose message starts each cycle of a loop, the
-  simulator's sensors) hands the deliveries it causes inside a delivery chain to the
-  executor as a task instead: a loop whose nodes all share the process would otherwise
-  never give the thread back, and its timers, services and actions would starve. One
-  executor task costs less than the DDS write and take it replaces.
+  callback runs inside another), or at once when a timer or service callback published.
 
 Intra-process delivery is off unless :func:`enable` is called before the nodes are made; it
 matches publishers and subscriptions once every node exists (:func:`connect`, called by
-``node_support.run_node`` with its executor).
+``node_support.run_node``).
 """
 
 from __future__ import annotations
@@ -39,7 +34,6 @@ from typing import Any
 
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.task import Future
 
 Callback = Callable[[bytes], None]
 
@@ -48,10 +42,9 @@ class IntraPublisher:
     """A DDS publisher that also hands each message to the process' subscribers of its
     topic (:attr:`local`, set by :func:`connect`). Other attributes are the publisher's."""
 
-    def __init__(self, publisher: Any, yields: bool = False) -> None:
+    def __init__(self, publisher: Any) -> None:
         self.publisher = publisher
         self.local: list[Callback] = []
-        self.yields = yields
         qos = getattr(publisher, "qos_profile", None)
         self._latched = qos is not None and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
 
@@ -59,11 +52,7 @@ class IntraPublisher:
         if self._latched or self.publisher.get_subscription_count():  # a DDS reader is matched
             self.publisher.publish(msg)
         if self.local:
-            data = msg if isinstance(msg, bytes) else serialize_message(msg)
-            if self.yields and _STATE.dispatching and _STATE.executor is not None:
-                _defer(self.local, data)
-            else:
-                _deliver(self.local, data)
+            _deliver(self.local, msg if isinstance(msg, bytes) else serialize_message(msg))
 
     def get_subscription_count(self) -> int:
         return self.publisher.get_subscription_count() + len(self.local)
@@ -82,9 +71,6 @@ class _Registry:
         self.queue: deque[tuple[Callback, bytes]] = deque()
         self.publishers: dict[str, list[IntraPublisher]] = {}
         self.pending: list[tuple[Callable[[], Any], str, Callback]] = []
-        self.executor: Any = None  # runs the yielding publishers' deliveries (create_task)
-        self.failed: Future | None = None  # gets the exception of a yielded delivery
-        self.deferred: list[tuple[Callback, bytes]] = []
 
 
 _STATE = _Registry()
@@ -95,14 +81,13 @@ def enable() -> None:
     _STATE.enabled = True
 
 
-def publisher(node: Any, msg_type: Any, topic: str, qos: Any, yields: bool = False) -> Any:
+def publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> Any:
     """``node.create_publisher(msg_type, topic, qos)``, delivering in-process too when
-    intra-process delivery is on (an :class:`IntraPublisher`); ``yields``: its deliveries
-    within a delivery chain wait for the executor (module docstring)."""
+    intra-process delivery is on (an :class:`IntraPublisher`)."""
     dds = node.create_publisher(msg_type, topic, qos)
     if not _STATE.enabled:
         return dds
-    wrapped = IntraPublisher(dds, yields)
+    wrapped = IntraPublisher(dds)
     _STATE.publishers.setdefault(dds.topic_name, []).append(wrapped)
     return wrapped
 
@@ -121,18 +106,10 @@ def subscription(node: Any, topic: str, callback: Callback, create: Callable[[],
     return None
 
 
-def connect(executor: Any = None, failed: Future | None = None) -> list[str]:
+def connect() -> list[str]:
     """Match the subscriptions made so far with the process' publishers; returns the topics
-    now delivered in-process (none when intra-process delivery is off).
-
-    ``executor`` (its ``create_task``) runs the yielding publishers' deliveries; without
-    one they run as any other. An exception in such a delivery is set on ``failed`` (the
-    future the process spins on: an exception inside an executor task would be lost, or
-    crash an EventsExecutor).
-    """
+    now delivered in-process (none when intra-process delivery is off)."""
     _STATE.connected = True
-    if executor is not None:
-        _STATE.executor, _STATE.failed = executor, failed
     pending, _STATE.pending = _STATE.pending, []
     matched = []
     for create, name, callback in pending:
@@ -163,27 +140,6 @@ def _deliver(callbacks: list[Callback], data: bytes) -> None:
     _STATE.queue.extend((callback, data) for callback in callbacks)
     if not _STATE.dispatching:  # published from a timer or service callback: deliver now
         _dispatch()
-
-
-def _defer(callbacks: list[Callback], data: bytes) -> None:
-    """Queue deliveries for the executor: one task runs all those deferred until it runs."""
-    if not _STATE.deferred:
-        _STATE.executor.create_task(_run_deferred)
-    _STATE.deferred.extend((callback, data) for callback in callbacks)
-
-
-def _run_deferred() -> None:
-    """The executor task of :func:`_defer`: the deferred deliveries and what they cause;
-    an exception goes to the ``failed`` future of :func:`connect` (never out of the task)."""
-    deferred, _STATE.deferred = _STATE.deferred, []
-    _STATE.queue.extend(deferred)
-    try:
-        _dispatch()
-    except BaseException as err:  # handed to the process' main loop
-        failed = _STATE.failed
-        if failed is None or failed.done():
-            raise
-        failed.set_exception(err)
 
 
 def _dispatch(first: Callback | None = None, data: bytes = b"") -> None:

@@ -189,16 +189,14 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         except InputError as err:  # bad parameters: one clear line, no traceback
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
-        executor = executor_factory()
-        in_process = intra_process.connect(executor, stopped)
+        in_process = intra_process.connect()
         if in_process:
             nodes[0].get_logger().info(f"delivered in-process: {', '.join(in_process)}")
+        executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
         while not stopped.done() and rclpy.ok():  # in the executor's loop, back now and then
             executor.spin_until_future_complete(stopped, timeout_sec=SPIN_TIMEOUT)
-        if stopped.exception() is not None:  # a callback run as an executor task failed
-            raise stopped.exception()
     except ExternalShutdownException:
         pass
     finally:

@@ -78,7 +78,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from wam_description import intra_process, loop_messages, names
+from wam_description import loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LATCHED,
@@ -403,14 +403,12 @@ class SimNode(Node):
     def _make_interfaces(self, diagnostics_period: float) -> None:
         pub = self.create_publisher
         self.clock_pub = pub(Clock, names.CLOCK_TOPIC, PUBLISHED)
-        # the sensors start each cycle of the loop: delivered in-process to the loop's nodes
-        # of the same process (layout single), through the executor (intra_process)
-        self.counts_pub = intra_process.publisher(
-            self, EncoderCounts, names.ENCODER_COUNTS_TOPIC, PUBLISHED, yields=True
-        )
-        self.ft_pub = intra_process.publisher(
-            self, WrenchStamped, names.FT_RAW_TOPIC, PUBLISHED, yields=True
-        )
+        # The sensors go over DDS even to the loop's nodes in this process (layout single):
+        # taking them from DDS is what hands the executor the thread once per cycle (timers,
+        # services, actions); an executor task in its place (create_task) stalled the loop
+        # for up to ~30 ms a cycle on a loaded machine (2026-12-21).
+        self.counts_pub = pub(EncoderCounts, names.ENCODER_COUNTS_TOPIC, PUBLISHED)
+        self.ft_pub = pub(WrenchStamped, names.FT_RAW_TOPIC, PUBLISHED)
         self.state_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
         self.acceleration_pub = pub(
             JointAccelerations, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED
