@@ -102,14 +102,25 @@ def _matrix(kin, nu: NDArray) -> NDArray:
     return np.concatenate([kin.jacobian, nu[:, None, :]], axis=1)
 
 
-def _solve(m: NDArray, rhs: NDArray) -> NDArray:
+def _solve(m: NDArray, rhs: NDArray, batch: bool = False) -> NDArray:
+    """m x = rhs per row; raises :class:`LiftError` on a singular or non-finite row, unless
+    ``batch`` (then such rows are NaN, for the caller to treat row by row)."""
     try:
         x = np.linalg.solve(m, rhs[..., None])[..., 0]
     except np.linalg.LinAlgError:
-        raise LiftError("singular Jacobian (a singular configuration on the path)") from None
-    if not np.all(np.isfinite(x)):
+        if not batch:
+            raise LiftError("singular Jacobian (a singular configuration on the path)") from None
+        x = np.array([_row(a, b) for a, b in zip(m, rhs, strict=True)])
+    if not batch and not np.all(np.isfinite(x)):
         raise LiftError("non-finite correction (a singular configuration on the path)")
     return x
+
+
+def _row(m: NDArray, rhs: NDArray) -> NDArray:
+    try:
+        return np.linalg.solve(m, rhs)
+    except np.linalg.LinAlgError:
+        return np.full(rhs.shape, np.nan)
 
 
 def newton_correct(
@@ -130,7 +141,8 @@ def newton_correct(
         damping = np.maximum(0.0, settings.singular_value**2 - sigma**2)
         gt = np.swapaxes(g, 1, 2)
         normal = gt @ g + damping[:, None, None] * np.eye(q.shape[1])
-        q = q - _solve(normal, np.einsum("kqi,ki->kq", gt, residual))
+        step = _solve(normal, np.einsum("kqi,ki->kq", gt, residual), batch=True)
+        q = q - np.where(np.isfinite(step), step, 0.0)  # a failed row keeps its value
     return q, False
 
 

@@ -134,7 +134,7 @@ class PlannerSettings:
     limit_refinement_margin: float = 1e-3  # rad, beyond a sample's excess
     lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
     usability: Tolerances = field(default_factory=Tolerances)
-    branch_margin: float = 0.1  # rad, projections and knots stay this far inside a piece
+    branch_margin: float = 0.3  # rad, projections and knots stay this far inside a piece
     # VelocityPenalty: weight, and the speeds (× the velocity limits) beyond which it acts
     velocity_penalty: float = 100.0
     penalty_speed: float = 2.0
@@ -260,8 +260,8 @@ class Planner:
 
     def bounds(self, request: PlanRequest, margins: NDArray | None = None):
         """(lower, upper) on the knots of P2.6: :meth:`_limits` and, on a surface, the start's
-        piece (:mod:`wam_planner.components`), ``branch_margin`` inside it or half as far
-        as the nearer endpoint is.
+        piece (:mod:`wam_planner.components`), ``branch_margin`` inside it or as far as the
+        nearer endpoint is (less ``limit_margin``).
 
         A continuous on-surface path cannot leave the piece, but without these bounds the
         knots of P2.6 can: its optimum may jump the elbow or the shoulder between two knots.
@@ -271,7 +271,7 @@ class Planner:
             return lower, upper
         of = self.piece(request.start, request.surface, request.enforce_joint_limits)
         rooms = [room(self.kinematics, of, q) for q in (request.start, request.goal)]
-        margin = max(0.0, min(self.settings.branch_margin, 0.5 * min(rooms)))
+        margin = max(0.0, min(self.settings.branch_margin, min(rooms) - self.settings.limit_margin))
         return piece_limits(self.kinematics, of, float(request.start[-1]), lower, upper, margin)
 
     def initial_guess(self, problem: VariationalProblem, surface: Plane | Sphere | None):
