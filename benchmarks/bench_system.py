@@ -114,15 +114,17 @@ def measure(
     lat = np.array([[v["latency_p50_ms"], v["latency_p99_ms"], v["latency_max_ms"]]
                     for _, v in in_window[1:]])  # fmt: skip
     driven = [(t, v) for t, v in driver.reports if t >= t0]
-    if len(driven) < 2:
-        raise RuntimeError(f"{layout} {timing}: no driver report in the window")
-    (d_first, applied_first), (d_last, applied_last) = driven[0], driven[-1]
-    applied = int(applied_last["commands_applied"]) - int(applied_first["commands_applied"])
-    # as rates: the two nodes' reports span different parts of the window
-    applied_rate, step_rate = applied / (d_last - d_first), steps / (t_last - t_first)
+    commanded, trips = float("nan"), None  # unknown: the driver's reports starved
+    if len(driven) >= 2:
+        (d_first, applied_first), (d_last, applied_last) = driven[0], driven[-1]
+        applied = int(applied_last["commands_applied"]) - int(applied_first["commands_applied"])
+        # as rates: the two nodes' reports span different parts of the window
+        applied_rate, step_rate = applied / (d_last - d_first), steps / (t_last - t_first)
+        commanded = 100.0 * applied_rate / max(step_rate, 1e-9)
+        trips = int(applied_last["watchdog_trips"])
     return {
-        "commanded_percent": 100.0 * applied_rate / max(step_rate, 1e-9),
-        "watchdog_trips": int(applied_last["watchdog_trips"]),
+        "commanded_percent": commanded,
+        "watchdog_trips": trips,
         "rate": steps / (t_last - t_first),
         "real_time_factor": steps * PERIOD / (t_last - t_first),
         "missed_percent": 100.0 * missed / max(steps, 1),
@@ -145,7 +147,8 @@ def report(name: str, r: dict) -> None:
         f"{name:>28}: {r['rate']:7.0f} cycles/s (RTF {r['real_time_factor']:.2f}), "
         f"missed {r['missed_percent']:.2f} %, sensors->command p50/p99/max "
         f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; controller's commands applied in "
-        f"{r['commanded_percent']:.1f} % of the cycles, watchdog trips {r['watchdog_trips']}; "
+        f"{r['commanded_percent']:.1f} % of the cycles, watchdog trips "
+        f"{'unknown (no driver report)' if r['watchdog_trips'] is None else r['watchdog_trips']}; "
         f"CPU {cpu}"
     )
 
@@ -162,7 +165,9 @@ def print_targets(results: dict, layout: str) -> None:
                 print("  real time with SCHED_FIFO: not run (README: real-time priority)")
             continue
         p99 = r["latency_ms"][1]
-        closed = "" if r["watchdog_trips"] == 0 else " NOT A CLOSED LOOP: the watchdog tripped"
+        closed = {0: "", None: " NOT VERIFIED: no driver report in the window"}.get(
+            r["watchdog_trips"], " NOT A CLOSED LOOP: the watchdog tripped"
+        )
         print(
             f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
             f"(>= 999), missed {r['missed_percent']:.2f} % (<= {missed}), p99 {p99:.2f} ms "
