@@ -3,6 +3,8 @@ penalty of P2.6: seeded properties."""
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -10,6 +12,7 @@ from wam_description.model import shared_model
 from wam_planner.components import piece_limits, pole_on_surface, room
 from wam_planner.examples import example_2_3
 from wam_planner.lagrangians import VelocityPenalty
+from wam_planner.newton import Solution
 from wam_planner.planner import Planner, PlanningError, PlanRequest
 from wam_planner.projection import nearest_on_surface, nearest_on_surface_batch
 from wam_planner.random_tasks import KINDS, random_task
@@ -118,3 +121,25 @@ def test_batch_projection_finds_the_nearest_on_surface_configurations(planner) -
         np.testing.assert_allclose(
             nearest, nearest_on_surface(constraint, q, -wide, wide), atol=1e-6
         )
+
+
+def test_a_jump_between_two_knots_is_named(planner) -> None:
+    """Knots that move faster than jump_factor × the penalty speeds are not a trajectory."""
+    times = np.linspace(0.0, 4.0, 65)
+    knots = np.linspace([0.0, 0.5, 0.0, 1.5], [0.4, 0.8, -0.3, 1.9], 65)
+    smooth = Solution(times, knots, np.zeros((63, 1)), np.zeros((63, 0)), 0.0, 0.0, 1)
+    assert planner.jump(smooth) is None
+    knots = knots.copy()
+    knots[33:, 0] += 2.0  # joint 1 jumps 2 rad in 62.5 ms
+    jumping = Solution(times, knots, np.zeros((63, 1)), np.zeros((63, 0)), 0.0, 0.0, 1)
+    assert re.match(r"the knots of P2\.6's optimum jump: joint 1 moves 2\.0\d* rad between "
+                    r"t=2 s and t=2\.062 s", planner.jump(jumping))  # fmt: skip
+
+
+def test_a_task_whose_optimum_jumps_is_refused_at_interpolation(planner) -> None:
+    """sphere-far 0: start and goal at the opposite limits of joint 1 (the arm would have to
+    turn the long way round, the tip leaving the sphere): P2.6's optimum jumps."""
+    request = random_task(planner, "sphere-far", 0, seed=0).request
+    with pytest.raises(PlanningError, match="optimum jump: joint 1") as err:
+        planner.plan(request)
+    assert err.value.stage == "interpolation"

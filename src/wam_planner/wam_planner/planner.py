@@ -16,7 +16,8 @@ would otherwise jump between two knots (Example 2.3 reaches neither).
 
 Attempts (the thesis leaves the initial guess open), in turn until Newton converges:
 
-1. the request's own initial trajectory (a warm start), if any, Newton at the final n;
+1. the request's own initial trajectory (a warm start), if any, Newton at the final n from
+   the barrier ``warm_barrier``;
 2. A2.2 from joint-space straight-line knots, each moved to the nearest on-surface
    configuration (the thesis' examples);
 3. Newton at the final n (``direct_iterations``) from the straight joint line (the first
@@ -135,9 +136,11 @@ class PlannerSettings:
     lift_points: int = 64  # continuation points of the lifted surface path (initial curve 3)
     usability: Tolerances = field(default_factory=Tolerances)
     branch_margin: float = 0.3  # rad, projections and knots stay this far inside a piece
+    warm_barrier: float = 1e-6  # first τ of a warm start (near its optimum: few stages)
     # VelocityPenalty: weight, and the speeds (× the velocity limits) beyond which it acts
     velocity_penalty: float = 100.0
     penalty_speed: float = 2.0
+    jump_factor: float = 2.0  # knots farther apart than this × the penalty speeds: a jump
 
 
 @dataclass
@@ -293,8 +296,7 @@ class Planner:
         inside = self.settings.branch_margin + margin
 
         def guess(t: NDArray) -> NDArray:
-            knots, found = nearest_on_surface_batch(constraint, line(t))
-            found &= np.all((knots >= lower) & (knots <= upper), axis=1)
+            knots, found = nearest_on_surface_batch(constraint, line(t), lower, upper)
             found &= np.array([room(self.kinematics, of, q) >= inside for q in knots])
             previous = problem.y0
             for k, q in enumerate(line(t)):
@@ -377,7 +379,8 @@ class Planner:
         )
         if request.initial_knots is not None:
             warm = interp1d(request.initial_times, request.initial_knots, axis=0)
-            yield "warm start", direct, self._inside(warm, request, margins)
+            settings = replace(direct, barrier_initial=self.settings.warm_barrier)
+            yield "warm start", settings, self._inside(warm, request, margins)
         yield (
             "A2.2 from the straight line",
             self.settings.newton,
@@ -410,22 +413,53 @@ class Planner:
 
     def _solve(self, request: PlanRequest, margins: NDArray | None) -> Solution:
         problem = self.problem(request, margins)
-        errors, best, curves = [], np.inf, []
+        errors, best, curves, jumping = [], np.inf, [], None
         for name, settings, guess in self._attempts(request, problem, margins):
             try:
-                return solve(problem, request.partitions, settings, guess)
+                solution = solve(problem, request.partitions, settings, guess)
             except (ConvergenceError, InfeasibleGuessError, ProjectionError) as err:
                 best = min(best, getattr(err, "residual", np.inf))
                 errors.append(f"{name}: {err}")
                 if settings is not self.settings.newton:
                     curves.append((settings, guess))
+                continue
+            jump = self.jump(solution)
+            if jump is None:
+                return solution
+            errors.append(f"{name}: {jump}")
+            jumping = jumping or solution
         for settings, guess in curves[:1]:
             try:
                 return self._continuation(request, settings, guess, margins)
             except (ConvergenceError, InfeasibleGuessError) as err:
                 best = min(best, getattr(err, "residual", np.inf))
                 errors.append(f"continuation in the weights: {err}")
+        if jumping is not None:
+            return jumping
         raise ConvergenceError("; ".join(errors) or "no initial curve", best)
+
+    def jump(self, solution: Solution) -> str | None:
+        """Where two consecutive knots of ``solution`` are farther apart than ``jump_factor``
+        × the penalty speeds allow in one interval, as a message (``None`` if nowhere).
+
+        Such a discrete optimum of P2.6 has no continuous trajectory on the surface near it
+        (A2.3 cannot interpolate it): the knots pass between configurations that only the
+        cost's blindness between knots joins, e.g. across a joint limit.
+        """
+        h = float(solution.times[1] - solution.times[0])
+        _, speeds = self.velocity_penalty()
+        ratio = np.abs(np.diff(solution.knots, axis=0)) / (h * speeds)
+        k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+        if ratio[k, j] <= self.settings.jump_factor:
+            return None
+        move = abs(solution.knots[k + 1, j] - solution.knots[k, j])
+        return (
+            f"the knots of P2.6's optimum jump: joint {j + 1} moves {move:.3g} rad between "
+            f"t={solution.times[k]:.4g} s and t={solution.times[k + 1]:.4g} s, "
+            f"{ratio[k, j] * self.settings.penalty_speed:.3g} times its velocity limit; no "
+            "continuous trajectory on the surface was found (the goal may not be reachable "
+            "from the start on the surface within the joint limits)"
+        )
 
     def _continuation(
         self, request: PlanRequest, settings: NewtonSettings, guess, margins: NDArray | None
@@ -480,6 +514,9 @@ class Planner:
         """A2.3 samples; where they fail, A2.2 continues: n doubled, warm-started (§2.4:
         A2.3 assumes enough knots). Returns the request, solution, interpolant, samples."""
         for refinement in range(self.settings.interpolation_refinements + 1):
+            jump = self.jump(solution)
+            if jump is not None:
+                raise PlanningError("interpolation", jump, solution.residual)
             try:
                 interpolant = Interpolant(
                     self.kinematics,

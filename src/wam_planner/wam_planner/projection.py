@@ -58,50 +58,79 @@ def nearest_on_surface(
 def nearest_on_surface_batch(
     constraint: SurfaceConstraint,
     q: NDArray,
+    lower: NDArray | None = None,
+    upper: NDArray | None = None,
     tolerance: float = 1e-10,
-    iterations: int = 20,
 ) -> tuple[NDArray, NDArray]:
-    """The nearest on-surface configurations to many q (N, p) at once, without limits.
+    """The nearest on-surface configurations within [lower, upper] to many q (N, p) at once.
 
     Newton's method on the optimality conditions of min ½‖x − q‖² s.t. C(x) = 0,
-    x − q + λ ∇C(x) = 0 and C(x) = 0, from x = q, λ = 0 (its first step is the minimal-norm
-    Gauss–Newton step onto C = 0), for the whole batch. Returns x and a mask of the rows that
-    converged (|C| and the stationarity residual ≤ ``tolerance``) to a local minimum (I + λ∇²C
-    positive definite on the tangent space) no farther than twice the first step; the others
-    need :func:`nearest_on_surface`.
+    x − q + λ ∇C(x) = 0 on the free coordinates and C(x) = 0, from x = q, λ = 0 (its first
+    step is the minimal-norm Gauss–Newton step onto C = 0), for the whole batch; a coordinate
+    that ends outside its bound is fixed at it and the row solved again (an active set, one
+    round per coordinate at most). Returns x and a mask of the rows that converged (|C| and
+    the stationarity residual ≤ ``tolerance``) to a local minimum (:func:`_local_minimum`,
+    bound multipliers of the right sign) no farther than twice the first step from where it
+    started; the others need :func:`nearest_on_surface`.
     """
-    x, lam = np.array(q, dtype=float), np.zeros(q.shape[0])
-    p = q.shape[1]
-    done = np.zeros(q.shape[0], bool)
+    count, p = q.shape
+    lower = np.full(p, -np.inf) if lower is None else lower
+    upper = np.full(p, np.inf) if upper is None else upper
+    fixed, start = np.zeros((count, p), bool), np.array(q, dtype=float)
+    for _ in range(p + 1):
+        x, lam, done, reach = _kkt_newton(constraint, q, start, fixed, tolerance)
+        outside = (x < lower) | (x > upper)
+        if not np.any(outside):
+            break
+        fixed |= outside
+        start = np.clip(x, lower, upper)
+    gradient = x - q + lam[:, None] * constraint(x).gradient
+    wrong_sign = fixed & (((x <= lower) & (gradient < 0.0)) | ((x >= upper) & (gradient > 0.0)))
+    done &= ~np.any(outside | wrong_sign, axis=1)
+    done &= np.linalg.norm(x - start, axis=1) <= reach + tolerance
+    return x, done & _local_minimum(constraint, x, lam, fixed)
+
+
+def _kkt_newton(constraint, q, start, fixed, tolerance, iterations: int = 20):
+    """(x, λ, converged, first step length × 2) of Newton on the conditions above, the
+    ``fixed`` coordinates held at their ``start`` values."""
+    count, p = q.shape
+    x, lam = start.copy(), np.zeros(count)
     first = constraint(x)
     reach = 2.0 * np.abs(first.value) / np.maximum(np.linalg.norm(first.gradient, axis=1), 1e-300)
+    done = np.zeros(count, bool)
     for _ in range(iterations):
         d = constraint(x)
-        stationarity = x - q + lam[:, None] * d.gradient
+        stationarity = np.where(fixed, 0.0, x - q + lam[:, None] * d.gradient)
         done = (np.abs(d.value) <= tolerance) & (np.max(np.abs(stationarity), 1) <= tolerance)
         if np.all(done):
             break
-        kkt = np.zeros((q.shape[0], p + 1, p + 1))
+        kkt = np.zeros((count, p + 1, p + 1))
         kkt[:, :p, :p] = np.eye(p) + lam[:, None, None] * d.hessian
         kkt[:, :p, p], kkt[:, p, :p] = d.gradient, d.gradient
+        rows, cols = np.nonzero(fixed)
+        kkt[rows, cols, :] = 0.0
+        kkt[rows, cols, cols] = 1.0  # dxⱼ = 0 for a fixed coordinate
         rhs = -np.hstack([stationarity, d.value[:, None]])
         try:
             step = np.linalg.solve(kkt, rhs[..., None])[..., 0]
         except np.linalg.LinAlgError:
             break
-        x, lam = x + step[:, :p], lam + step[:, p]
-        if not np.all(np.isfinite(x)):
+        if not np.all(np.isfinite(step)):
             break
-    finite = np.all(np.isfinite(x), axis=1)
-    x = np.where(finite[:, None], x, q)
-    done &= finite & (np.linalg.norm(x - q, axis=1) <= reach + tolerance)
-    return x, done & _local_minimum(constraint, x, lam)
+        x, lam = x + step[:, :p], lam + step[:, p]
+    return x, lam, done, reach
 
 
-def _local_minimum(constraint: SurfaceConstraint, x: NDArray, lam: NDArray) -> NDArray:
-    """Whether I + λ∇²C(x) is positive definite on the tangent spaces of C at x (N,)."""
+def _local_minimum(constraint: SurfaceConstraint, x: NDArray, lam: NDArray, fixed) -> NDArray:
+    """Whether I + λ∇²C(x) is positive definite on the tangent spaces of C = 0 and the fixed
+    coordinates at x, row by row (N,)."""
     d = constraint(x)
-    tangent = np.linalg.svd(d.gradient[:, None, :])[2][:, 1:, :]  # (N, p − 1, p)
     hessian = np.eye(x.shape[1]) + lam[:, None, None] * d.hessian
-    reduced = tangent @ hessian @ np.swapaxes(tangent, 1, 2)
-    return np.all(np.linalg.eigvalsh(reduced) > 0.0, axis=1)
+    result = np.zeros(x.shape[0], bool)
+    for k in range(x.shape[0]):
+        rows = np.vstack([d.gradient[k], np.eye(x.shape[1])[fixed[k]]])
+        tangent = np.linalg.svd(rows)[2][rows.shape[0] :]
+        reduced = tangent @ hessian[k] @ tangent.T
+        result[k] = reduced.size == 0 or bool(np.all(np.linalg.eigvalsh(reduced) > 0.0))
+    return result
