@@ -262,7 +262,8 @@ class Planner:
         return self.model.lower + margins, self.model.upper - margins
 
     def bounds(self, request: PlanRequest, margins: NDArray | None = None):
-        """(lower, upper) on the knots of P2.6: :meth:`_limits` and, on a surface, the start's
+        """(lower, upper) on the knots of P2.6: :meth:`_limits` (widened to the endpoints
+        where ``margins`` would exclude them) and, on a surface, the start's
         piece (:mod:`wam_planner.components`), ``branch_margin`` inside it or as far as the
         nearer endpoint is (less ``limit_margin``).
 
@@ -270,6 +271,8 @@ class Planner:
         knots of P2.6 can: its optimum may jump the elbow or the shoulder between two knots.
         """
         lower, upper = self._limits(request.enforce_joint_limits, margins)
+        ends = np.vstack([request.start, request.goal])  # margins never exclude the ends
+        lower, upper = np.minimum(lower, ends.min(axis=0)), np.maximum(upper, ends.max(axis=0))
         if request.surface is None:
             return lower, upper
         of = self.piece(request.start, request.surface, request.enforce_joint_limits)
