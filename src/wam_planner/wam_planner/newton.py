@@ -91,7 +91,7 @@ class NewtonSettings:
     penalty_margin: float = 1.5  # ρ ≥ margin × max |μ| in the ℓ₁ merit
     boundary_fraction: float = 0.99  # of a slack or λ one step may use up
     restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
-    restoration_tolerance: float = 1e-14
+    restoration_tolerance: float = 1e-10  # m: h C then stays far below the final tolerance
     boundary_tolerance: float = 1e-9
     inertia_test: bool = True  # δ until the reduced Hessian is positive definite
 

@@ -486,8 +486,8 @@ class Planner:
 
         Raises :class:`PlanningError` with the failed stage.
         """
-        self.check_pieces(request)
         self.solve_seconds = 0.0
+        self.check_pieces(request)
         margins = np.zeros(self.model.nq)
         for _ in range(self.settings.limit_refinement_rounds + 1):
             try:
