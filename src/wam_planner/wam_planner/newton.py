@@ -30,6 +30,7 @@ tolerance at the final n; otherwise it raises.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import time
 from collections.abc import Callable
@@ -302,13 +303,9 @@ class _KKT:
     def _reduced_entries(self, reduced: NDArray, shift: float):
         """(row, column, value) of the upper triangle of the reduced matrix + δ I."""
         count, band, r, _ = reduced.shape
-        k, d, a, b = np.meshgrid(
-            np.arange(count), np.arange(band), np.arange(r), np.arange(r), indexing="ij"
-        )
-        rows, cols = k * r + a, (k + d) * r + b
+        rows, cols, keep = _reduced_positions(count, band, r)
         values = reduced + shift * (np.eye(r) * (np.arange(band) == 0)[:, None, None])
-        keep = (rows <= cols) & (k + d < count)
-        return rows[keep], cols[keep], values[keep]
+        return rows, cols, values[keep]
 
     def _band_positions(self) -> tuple[NDArray, int]:
         """Flat positions in band storage of the entries :meth:`jacobian` writes, and bw.
@@ -426,6 +423,18 @@ class _KKT:
             value = np.where(better[:, None], trial_value, value)
             gradient = np.where(better[:, None, None], trial_gradient, gradient)
         return self.join(Iterate(y, q.mu, q.lam))
+
+
+@functools.cache
+def _reduced_positions(count: int, band: int, r: int) -> tuple[NDArray, NDArray, NDArray]:
+    """Rows, columns and the mask of the upper-triangle entries of the reduced matrix's
+    blocks (count, band, r, r) (built once per shape)."""
+    k, d, a, b = np.meshgrid(
+        np.arange(count), np.arange(band), np.arange(r), np.arange(r), indexing="ij"
+    )
+    rows, cols = k * r + a, (k + d) * r + b
+    keep = (rows <= cols) & (k + d < count)
+    return rows[keep], cols[keep], keep
 
 
 @dataclass
