@@ -51,6 +51,7 @@ FT_COMPENSATED_TOPIC: Final = "wam/ft/compensated"
 FT_CONTACT_WRENCH_TOPIC: Final = "wam/ft/contact_wrench"  # on the probe, wam_base frame
 CLOCK_TOPIC: Final = "/clock"
 DIAGNOSTICS_TOPIC: Final = "/diagnostics"  # diagnostic_msgs/DiagnosticArray, graph-wide
+HARDWARE_ID: Final = "wam"  # DiagnosticStatus.hardware_id of every node's reports
 # --- Topics: simulator ground truth (evaluation only, never used by controllers) ---------
 SIM_GROUND_TRUTH_NAMESPACE: Final = "wam_sim/ground_truth"
 SIM_GROUND_TRUTH_JOINT_STATES_TOPIC: Final = SIM_GROUND_TRUTH_NAMESPACE + "/joint_states"

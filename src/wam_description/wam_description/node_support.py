@@ -13,6 +13,7 @@ shared memory released.
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
@@ -23,7 +24,7 @@ from collections.abc import Callable
 from typing import Any
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.logging import LoggingSeverity
@@ -34,8 +35,8 @@ from rclpy.task import Future
 from rclpy.timer import Timer
 from rclpy.utilities import remove_ros_args
 
-from wam_description import intra_process
-from wam_description.names import DIAGNOSTICS_TOPIC
+from wam_description import diagnostics, intra_process
+from wam_description.names import DIAGNOSTICS_TOPIC, HARDWARE_ID
 from wam_description.rejections import InputError, RejectionCounter
 
 SPIN_TIMEOUT = 0.1  # s: how soon a shutdown from outside (rclpy.ok) is noticed
@@ -168,6 +169,15 @@ def stop_requested() -> bool:
     return _STOP.is_set()
 
 
+def _freeze_startup_objects() -> None:
+    """Collect the start-up's garbage once, then keep the objects that remain (modules, the
+    nodes, the model) out of every later collection (``gc.freeze``, as CPython's documentation
+    suggests for long-running processes): a full collection over them took 38 ms of the
+    loop's thread here, 38 missed cycles at 1 kHz."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExecutor) -> None:
     """``main()`` body of a node executable: init, spin until SIGINT/SIGTERM, clean shutdown.
 
@@ -195,6 +205,7 @@ def run_node(*make_nodes: Callable[[], Node], executor_factory=SingleThreadedExe
         executor = executor_factory()
         for node in nodes:
             executor.add_node(node)
+        _freeze_startup_objects()
         while not stopped.done() and rclpy.ok():  # in the executor's loop, back now and then
             executor.spin_until_future_complete(stopped, timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
@@ -338,6 +349,14 @@ def call_service(
     )
 
 
+def publish_diagnostics(publisher: Any, node: Node, statuses: list[diagnostics.Status]) -> None:
+    """Publish ``statuses`` as one ``DiagnosticArray`` stamped now, serialized by
+    :func:`wam_description.diagnostics.serialized_array` (a tenth of the loop-thread time of
+    rclpy's message objects)."""
+    sec, nanosec = node.get_clock().now().seconds_nanoseconds()
+    publisher.publish(diagnostics.serialized_array(sec, nanosec, statuses))
+
+
 def publish_rejections_periodically(
     node: Node,
     counter: RejectionCounter,
@@ -356,26 +375,25 @@ def publish_rejections_periodically(
 
     def publish() -> None:
         statuses = [
-            DiagnosticStatus(
-                level=DiagnosticStatus.WARN if counter.total else DiagnosticStatus.OK,
-                name=f"{name}: input validation",
-                message=f"{counter.total} inputs rejected",
-                hardware_id="wam",
-                values=[KeyValue(key=k, value=v) for k, v in counter.diagnostic_values()],
+            diagnostics.Status(
+                diagnostics.WARN if counter.total else diagnostics.OK,
+                f"{name}: input validation",
+                f"{counter.total} inputs rejected",
+                HARDWARE_ID,
+                counter.diagnostic_values(),
             )
         ]
         for title, entry in (counters or {}).items():
             values = entry() if callable(entry) else entry
             statuses.append(
-                DiagnosticStatus(
-                    level=DiagnosticStatus.OK,
-                    name=f"{name}: {title}",
-                    hardware_id="wam",
-                    values=[KeyValue(key=k, value=str(v)) for k, v in values.items()],
+                diagnostics.Status(
+                    diagnostics.OK,
+                    f"{name}: {title}",
+                    "",
+                    HARDWARE_ID,
+                    [(k, str(v)) for k, v in values.items()],
                 )
             )
-        msg = DiagnosticArray(status=statuses)
-        msg.header.stamp = node.get_clock().now().to_msg()
-        publisher.publish(msg)
+        publish_diagnostics(publisher, node, statuses)
 
     return node.create_timer(period, publish)

@@ -52,14 +52,14 @@ from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import SetBool, Trigger
 
-from wam_description import intra_process, loop_messages, names
+from wam_description import diagnostics, intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.model import shared_model
 from wam_description.node_support import (
@@ -69,6 +69,7 @@ from wam_description.node_support import (
     LoopLogger,
     log_interfaces,
     loop_received,
+    publish_diagnostics,
     publish_rejections_periodically,
     run_node,
 )
@@ -149,10 +150,10 @@ PARAMETERS: dict[str, Spec] = {
 PUBLISHED = LOOP_PUBLISHED
 RECEIVED = loop_received()
 LEVELS = {
-    OutputState.ENABLED: DiagnosticStatus.OK,
-    OutputState.DISABLED: DiagnosticStatus.OK,
-    OutputState.EMERGENCY_STOP: DiagnosticStatus.ERROR,
-    OutputState.WATCHDOG_FAULT: DiagnosticStatus.ERROR,
+    OutputState.ENABLED: diagnostics.OK,
+    OutputState.DISABLED: diagnostics.OK,
+    OutputState.EMERGENCY_STOP: diagnostics.ERROR,
+    OutputState.WATCHDOG_FAULT: diagnostics.ERROR,
 }
 
 
@@ -254,9 +255,6 @@ class StgDriverNode(Node):
         self.state_out = loop_messages.joint_states().writer()
         self.current_out = loop_messages.motor_current_command().writer()
         self.current_sent = self.current_out.serialized()  # the last currents sent
-        self.diagnostic = DiagnosticStatus(
-            name=f"{self.get_fully_qualified_name()}: outputs", hardware_id="wam"
-        )
 
     def _make_interfaces(self, diagnostics_period: float) -> None:
         pub = self.create_publisher
@@ -293,13 +291,15 @@ class StgDriverNode(Node):
         """The output state (ERROR on a watchdog fault or emergency stop) and the counters on
         /diagnostics, and whether the outputs are enabled."""
         self.status.update(self.driver.status())
-        safety, status = self.driver.safety, self.diagnostic
-        status.level = LEVELS[safety.state]
-        status.message = safety.state.value + (f": {safety.fault}" if safety.fault else "")
-        status.values = [KeyValue(key=k, value=v) for k, v in self.status.items()]
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self.diagnostics_pub.publish(msg)
+        safety = self.driver.safety
+        status = diagnostics.Status(
+            LEVELS[safety.state],
+            f"{self.get_fully_qualified_name()}: outputs",
+            safety.state.value + (f": {safety.fault}" if safety.fault else ""),
+            names.HARDWARE_ID,
+            self.status.items(),
+        )
+        publish_diagnostics(self.diagnostics_pub, self, [status])
         self.outputs_pub.publish(Bool(data=safety.state is OutputState.ENABLED))
         self._reported_state = safety.state
 
