@@ -29,14 +29,17 @@ weights, n = 64, 1 kHz samples). Per task:
 * IPOPT: the same discretized P2.6 at n = 64 (the planner's bounds, joint limits and the
   start's piece, and its velocity penalty) from the same initial curve (the straight line
   moved onto the surface, our first curve) at that n, the curve computed outside the timing;
-  solved = Solve_Succeeded; "A2.3" = its knots can be interpolated on the surface by A2.3 (no
-  change of self-motion branch between two knots), the first condition of a usable plan.
+  solved = Solve_Succeeded; "jump" = two of its consecutive knots are farther apart than
+  :meth:`Planner.jump` allows (no trajectory near it); "A2.3" = its knots can be
+  interpolated on the surface by A2.3 (no change of self-motion branch between two knots),
+  the first condition of a usable plan.
 
 Printed: one line per task, then the rates (usable, IPOPT solved, IPOPT solutions A2.3 can
-interpolate, usable among the tasks IPOPT solves and among those it solves with
-interpolable knots), the median solve-time ratio ours/IPOPT on the tasks both solve, and the
-median relative cost difference. A success=true reply that fails the checks is counted
-as "unsafe" (must be 0). Not a test: timings depend on the machine.
+interpolate, usable among the tasks IPOPT solves, among those it solves without a jump and
+among those it solves with interpolable knots), the median solve-time ratio ours/IPOPT on
+the tasks both solve, the median relative cost difference and the median plan time. A
+success=true reply that fails the checks is counted as "unsafe" (must be 0). Not a test:
+timings depend on the machine.
 """
 
 from __future__ import annotations
@@ -54,7 +57,7 @@ from wam_planner.discretization import Discretization
 from wam_planner.examples import example_2_3
 from wam_planner.interpolation import Interpolant, InterpolationError
 from wam_planner.ipopt_reference import solve_with_ipopt
-from wam_planner.newton import NewtonSettings, partition_schedule, solve
+from wam_planner.newton import NewtonSettings, Solution, partition_schedule, solve
 from wam_planner.planner import Planner, PlanningError
 from wam_planner.projection import ProjectionError
 from wam_planner.random_tasks import random_tasks
@@ -201,6 +204,13 @@ def interpolable(planner: Planner, request, knots: np.ndarray) -> bool:
     return True
 
 
+def ipopt_solution(request, reference) -> Solution:
+    """IPOPT's knots as a :class:`Solution` (for :meth:`Planner.jump`)."""
+    times = np.linspace(0.0, request.duration, len(reference.knots))
+    return Solution(times, reference.knots, np.zeros((0, 0)), np.zeros((0, 0)),
+                    reference.cost, 0.0, reference.iterations)  # fmt: skip
+
+
 def ipopt(planner: Planner, request):
     """IPOPT from the straight-line curve at the final n (None if that curve fails)."""
     problem = planner.problem(request)
@@ -224,8 +234,7 @@ def robustness(per_kind: int, seed: int) -> None:
     tasks = random_tasks(planner, per_kind, seed)
     rows = []
     print(f"{'task':>16} {'ours':>8} {'it':>4} {'solve s':>8} {'plan s':>7} {'ipopt':>7} "
-          f"{'it':>5} {'s':>7} "
-          f"{'A2.3':>5} {'dJ':>8}  stage")  # fmt: skip
+          f"{'it':>5} {'s':>7} {'jump':>5} {'A2.3':>5} {'dJ':>8}  stage")  # fmt: skip
     for task in tasks:
         request = task.request
         started = time.perf_counter()
@@ -246,25 +255,33 @@ def robustness(per_kind: int, seed: int) -> None:
         reference = ipopt(planner, request)
         solved = reference is not None and reference.status == "Solve_Succeeded"
         smooth = solved and interpolable(planner, request, reference.knots)
+        steady = solved and planner.jump(ipopt_solution(request, reference)) is None
         ref_time = reference.seconds if reference is not None else np.nan
         ref_it = reference.iterations if reference is not None else 0
         difference = abs(cost - reference.cost) / abs(reference.cost) if solved else np.nan
-        rows.append((usable, unsafe, solved, smooth, solve_time, ref_time, difference, total))
+        rows.append(
+            (usable, unsafe, solved, smooth, solve_time, ref_time, difference, total, steady)
+        )
         print(
             f"{task.kind + ' ' + str(task.index):>16} {'usable' if usable else 'failed':>8} "
             f"{iterations:4d} {solve_time:8.3f} {total:7.3f} {'solved' if solved else 'failed':>7} "
-            f"{ref_it:5d} {ref_time:7.3f} {'yes' if smooth else 'no':>5} {difference:8.1e}  "
+            f"{ref_it:5d} {ref_time:7.3f} {'no' if steady else 'yes':>5} "
+            f"{'yes' if smooth else 'no':>5} {difference:8.1e}  "
             f"{stage}",
             flush=True,
         )
-    usable, unsafe, solved, smooth, ours_t, ref_t, diff, plan_t = (
+    usable, unsafe, solved, smooth, ours_t, ref_t, diff, plan_t, steady = (
         np.array(c) for c in zip(*rows, strict=True)
     )
     both = usable & solved
     print(f"\ntasks {len(rows)}: usable {usable.mean():.1%}, unsafe successes {int(unsafe.sum())}, "
           f"IPOPT solved {solved.mean():.1%}, with knots A2.3 interpolates "
           f"{smooth.mean():.1%}")  # fmt: skip
-    for name, among in (("solves", solved), ("solves with interpolable knots", smooth)):
+    for name, among in (
+        ("solves", solved),
+        ("solves without a jump between knots", steady),
+        ("solves with interpolable knots", smooth),
+    ):
         if among.any():
             print(f"usable among the {int(among.sum())} tasks IPOPT {name}: "
                   f"{usable[among].mean():.1%}")  # fmt: skip

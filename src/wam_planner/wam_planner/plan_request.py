@@ -12,7 +12,9 @@ Plain Python (no rclpy): ``planner_node`` passes the fields of
   [cx, cy, cz, R] with R > 0;
 * weights finite and ≥ 0, and β or γ positive (the joint-space terms make P2.6 well posed);
 * start and goal within the joint limits, and on the surface within ``surface_tolerance``
-  unless ``project_endpoints`` asks for the nearest on-surface configurations;
+  unless ``project_endpoints`` asks for the nearest on-surface configurations (the goal's
+  in the start's piece, elbow branch and shoulder side, :mod:`wam_planner.components`, where
+  a trajectory can reach it; both clear of the singular stretched arm);
 * on a surface, the end-effector velocities J(q₀)ξ₀ and J(qₙ)ξₙ tangent to it;
 * an initial trajectory (warm start) is empty, or ≥ 2 points of nq finite positions at
   strictly increasing times from 0 to the duration; its first and last points are replaced
