@@ -332,3 +332,32 @@ def test_stamp_order():
             order.check("s", bad)
     assert order.check("s", 2.0) == math.inf  # gap: restart
     assert order.newest == 2.0
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_cached_gap_steps_are_filterpys_exact_steps(order, monkeypatch):
+    """Seeded random quantized motions with 5 % of the samples lost (gaps of 2–4 periods,
+    some back to back): the gap steps by cached gains give the estimates of filterpy's
+    exact steps over each gap (the general path) to 1e-9 of their range, and after each gap
+    length's first occurrence a gap costs no filterpy step."""
+    rng = np.random.default_rng(40 + order)
+    intensity = [1e5] * 4 if order == 3 else [1e3] * 4
+    periods = np.where(rng.random(6000) < 0.05, rng.integers(2, 5, 6000) * T, T)
+    angles, _ = quantized_motion(rng, periods)
+    cached, general = (
+        KinematicKalman(order, intensity, R, T),
+        KinematicKalman(order, intensity, R, T),
+    )
+    monkeypatch.setattr(general, "_cached_gap_step", lambda positions, period: False)
+    full_steps = []
+    step = cached._full_step
+    monkeypatch.setattr(cached, "_full_step", lambda m: (full_steps.append(1), step(m)))
+    for k, (period, m) in enumerate(zip(periods, angles, strict=True)):
+        before = len(full_steps)
+        x1, v1 = cached.step(m, period)
+        x2, v2 = general.step(m, period)
+        np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9 * 3.0, err_msg=f"sample {k}")
+        np.testing.assert_allclose(v1, v2, rtol=0, atol=1e-9 * 30.0, err_msg=f"sample {k}")
+        if k > 1000 and period > 1.5 * T and periods[k - 1] == T and periods[k - 2] == T:
+            assert len(full_steps) == before  # a gap from the steady state: no filterpy step
+    assert np.sum(periods[1000:] > 1.5 * T) > 200

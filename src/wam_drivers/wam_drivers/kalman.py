@@ -39,11 +39,16 @@ per channel, without filterpy's 12 × 12 covariance update (~150 µs a step on t
 machine, against ~5 µs), until the period changes.
 
 A lost sample (a gap of whole periods) changes the period for one step. The filter runs
-filterpy's exact step over the gap, and one more at the period, then takes the steady state
+the exact step over the gap, and one more at the period, then takes the steady state
 of the nominal period again (its gain and covariance, from the Riccati equation at
 construction: with samples lost every few cycles from the start, the recursion would never
-converge to it). The never-frozen recursion would instead leave the steady state for the ~90
-samples its covariance takes to converge again (order 3), each with the full update: under
+converge to it). From the steady state both exact steps depend on the gap's length only, so
+their gains are computed once per length (:class:`GapStep`, filterpy's arithmetic) and a gap
+costs two steady steps (~40 µs against ~500 µs for filterpy's two; under load lost samples
+came in runs, each gap's cost making the next cycle late); any other gap (a second one
+before the filter is back, a lasting new period) takes filterpy's steps. The never-frozen
+recursion would instead leave the steady state for the ~90 samples its covariance takes to
+converge again (order 3), each with the full update: under
 load, one lost sample cost 14 ms of CPU over the next 90 cycles, and lost samples came every
 few cycles, so the filter stayed in the full recursion and kept the loop late. On seeded
 quantized motions with 2–10 % of the samples lost, the velocity errors against the truth are
@@ -54,6 +59,7 @@ those of the never-frozen recursion: RMS within 1 %, the largest within 2 %
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
@@ -105,6 +111,29 @@ def thesis_variance(quantum: float) -> float:
 MEASUREMENT_NOISE = {"quantization": quantization_variance, "thesis": thesis_variance}
 
 
+class GapStep(NamedTuple):
+    """The exact steps over one gap length from the steady state (per-channel ``Fᵀ`` of the
+    gap, gain columns of its step, its posterior covariance, gain columns of the next step at
+    the nominal period)."""
+
+    transition: NDArray
+    gain: NDArray
+    covariance: NDArray
+    next_gain: NDArray
+
+
+def _kalman_update(
+    F: NDArray, Q: NDArray, H: NDArray, R: NDArray, P: NDArray
+) -> tuple[NDArray, NDArray]:
+    """``(K, P⁺)`` of one predict/update from the posterior ``P``, as filterpy computes them:
+    ``P⁻ = F P Fᵀ + Q``, ``K = P⁻ Hᵀ (H P⁻ Hᵀ + R)⁻¹``,
+    ``P⁺ = (I − K H) P⁻ (I − K H)ᵀ + K R Kᵀ``."""
+    prior = F @ P @ F.T + Q
+    gain = prior @ H.T @ np.linalg.inv(H @ prior @ H.T + R)
+    I_KH = np.eye(len(P)) - gain @ H
+    return gain, I_KH @ prior @ I_KH.T + gain @ R @ gain.T
+
+
 class KinematicKalman:
     """Per-channel Kalman filters of an integrator chain (Eqs. C.2.1–C.2.2 for ``order = 2``).
 
@@ -153,6 +182,8 @@ class KinematicKalman:
         self.steady_state = steady_state
         # the steady state (period, K, P) the filter returns to after a gap
         self._steady = self._steady_state(period) if steady_state else None
+        self._gap_steps: dict[int, GapStep] = {}  # by gap length (PERIOD_RESOLUTION units)
+        self._pending: GapStep | None = None  # the step after a cached gap step is due
         self.initialized = False
 
     def set_period(self, period: float) -> None:
@@ -191,6 +222,7 @@ class KinematicKalman:
         self.initialized = True
         self.converged_gain = None
         self._gap = False  # the start-up transient converges by itself
+        self._pending = None
 
     def reset(self) -> None:
         """The next :meth:`step` re-initializes the filter at its measurement."""
@@ -203,7 +235,7 @@ class KinematicKalman:
         """
         if not self.initialized:
             self.initialize(positions)
-        else:
+        elif not self._cached_gap_step(positions, period):
             if period is not None:
                 self.set_period(period)
             if self.converged_gain is None:
@@ -212,6 +244,66 @@ class KinematicKalman:
                 self._steady_step(positions)
         x = self._states
         return x[:, 0].copy(), x[:, 1].copy()
+
+    def _cached_gap_step(self, positions: NDArray, period: float | None) -> bool:
+        """The two exact steps of a gap (the gap's, then the next at the nominal period) by
+        gains cached per gap length, when the gap starts from the nominal steady state: from
+        the same prior covariance they are the same numbers as filterpy's steps, at the cost
+        of a steady step (a gap costs ~0.5 ms of filterpy otherwise, and under load lost
+        samples came in runs, each gap's cost making the next cycle late). False: not such a
+        step (the caller takes the general path)."""
+        pending, self._pending = self._pending, None
+        if period is None or abs(period - self.period) <= PERIOD_RESOLUTION:
+            if pending is None:
+                return False
+            self._gain_step(positions, self._transition, pending.next_gain)
+            steady = self._steady
+            self.filter.P = steady[2].copy()
+            self._freeze(steady[1])
+            return True
+        if pending is not None:  # a second gap: the general path, from the exact posterior
+            self.filter.P = pending.covariance.copy()
+            return False
+        steady = self._steady
+        at_steady_state = (
+            steady is not None
+            and self.converged_gain is not None
+            and abs(steady[0] - self.period) <= PERIOD_RESOLUTION
+        )
+        if not at_steady_state:
+            return False
+        gap = self._gap_steps.get(round(period / PERIOD_RESOLUTION))
+        if gap is None:
+            gap = self._gap_steps[round(period / PERIOD_RESOLUTION)] = self._gap_step(period)
+        self._gain_step(positions, gap.transition, gap.gain)
+        self.converged_gain, self._pending = None, gap
+        self.filter.P = gap.covariance.copy()
+        return True
+
+    def _gain_step(self, positions: NDArray, transition: NDArray, gain: NDArray) -> None:
+        """Per channel ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)`` with ``transition = Fᵀ`` and the
+        gains' per-channel columns."""
+        x = self._states
+        x[:] = x @ transition
+        x += (positions - x[:, 0])[:, None] * gain
+
+    def _gap_step(self, period: float) -> GapStep:
+        """filterpy's predict/update arithmetic (Joseph form) from the steady state's
+        posterior over a gap of ``period`` s, then at the nominal period."""
+        f, order = self.filter, self.order
+        F1, Q1 = chain_discretization(order, period)
+        F, Q = np.zeros_like(f.F), np.zeros_like(f.Q)
+        F[self._block] = np.tile(F1.ravel(), self.channels)
+        Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
+        gain, covariance = _kalman_update(F, Q, f.H, f.R, self._steady[2])
+        next_gain, _ = _kalman_update(f.F, f.Q, f.H, f.R, covariance)
+        columns = "cjc->cj"
+        return GapStep(
+            F1.T.copy(),
+            np.einsum(columns, gain.reshape(self.channels, order, self.channels)).copy(),
+            covariance,
+            np.einsum(columns, next_gain.reshape(self.channels, order, self.channels)).copy(),
+        )
 
     def _steady_step(self, positions: NDArray) -> None:
         """With the converged gain, per channel: ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)``."""
