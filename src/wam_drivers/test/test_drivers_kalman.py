@@ -334,30 +334,63 @@ def test_stamp_order():
     assert order.newest == 2.0
 
 
+def counting_full_steps(kf: KinematicKalman, monkeypatch) -> list:
+    """The calls of ``kf``'s filterpy step, counted."""
+    calls, step = [], kf._full_step
+    monkeypatch.setattr(kf, "_full_step", lambda m: (calls.append(1), step(m)))
+    return calls
+
+
 @pytest.mark.parametrize("order", ORDERS)
 def test_cached_gap_steps_are_filterpys_exact_steps(order, monkeypatch):
-    """Seeded random quantized motions with 5 % of the samples lost (gaps of 2–4 periods,
-    some back to back): the gap steps by cached gains give the estimates of filterpy's
-    exact steps over each gap (the general path) to 1e-9 of their range, and after each gap
-    length's first occurrence a gap costs no filterpy step."""
+    """Seeded random quantized motions with 5 % of the samples lost (isolated gaps of 2–4
+    periods): the gap steps by cached gains give the estimates of filterpy's exact steps
+    over each gap (the general path) to 1e-9 of their range, and cost no filterpy step."""
     rng = np.random.default_rng(40 + order)
     intensity = [1e5] * 4 if order == 3 else [1e3] * 4
-    periods = np.where(rng.random(6000) < 0.05, rng.integers(2, 5, 6000) * T, T)
+    lost = rng.random(6000) < 0.05
+    lost[1:] &= ~lost[:-1]  # no two in a row
+    periods = np.where(lost, rng.integers(2, 5, 6000) * T, T)
     angles, _ = quantized_motion(rng, periods)
     cached, general = (
         KinematicKalman(order, intensity, R, T),
         KinematicKalman(order, intensity, R, T),
     )
     monkeypatch.setattr(general, "_cached_gap_step", lambda positions, period: False)
-    full_steps = []
-    step = cached._full_step
-    monkeypatch.setattr(cached, "_full_step", lambda m: (full_steps.append(1), step(m)))
+    full_steps = counting_full_steps(cached, monkeypatch)
     for k, (period, m) in enumerate(zip(periods, angles, strict=True)):
         before = len(full_steps)
         x1, v1 = cached.step(m, period)
         x2, v2 = general.step(m, period)
         np.testing.assert_allclose(x1, x2, rtol=0, atol=1e-9 * 3.0, err_msg=f"sample {k}")
         np.testing.assert_allclose(v1, v2, rtol=0, atol=1e-9 * 30.0, err_msg=f"sample {k}")
-        if k > 1000 and period > 1.5 * T and periods[k - 1] == T and periods[k - 2] == T:
-            assert len(full_steps) == before  # a gap from the steady state: no filterpy step
+        if k > 1000:
+            assert len(full_steps) == before  # converged: no filterpy step, gaps included
     assert np.sum(periods[1000:] > 1.5 * T) > 200
+
+
+@pytest.mark.parametrize("order", ORDERS)
+def test_half_rate_runs_take_their_steady_state_without_filterpy(order, monkeypatch):
+    """The loop at half rate for a while (every other sample lost, then back): the filter
+    takes the half rate's steady state at once and the exact step back from it, with no
+    filterpy step, and its velocity errors against the truth stay those of the never-frozen
+    recursion (RMS within 2 %, the largest within 5 %, over the run and after it)."""
+    rng = np.random.default_rng(50 + order)
+    intensity = [1e5] * 4 if order == 3 else [1e3] * 4
+    periods = np.full(5000, T)
+    for start in (1500, 3000):
+        periods[start : start + 400] = 2 * T
+    angles, velocities = quantized_motion(rng, periods)
+    steady = KinematicKalman(order, intensity, R, T)
+    exact = KinematicKalman(order, intensity, R, T, steady_state=False)
+    full_steps = counting_full_steps(steady, monkeypatch)
+    errors, exact_errors = [], []
+    for k, (period, m, v) in enumerate(zip(periods, angles, velocities, strict=True)):
+        before = len(full_steps)
+        errors.append(steady.step(m, period)[1] - v)
+        exact_errors.append(exact.step(m, period)[1] - v)
+        if k > 1000:
+            assert len(full_steps) == before
+    e, e_exact = np.array(errors[1400:]), np.array(exact_errors[1400:])
+    assert np.sqrt(np.mean(e**2)) == pytest.approx(np.sqrt(np.mean(e_exact**2)), rel=0.02)
+    assert np.abs(e).max() <= 1.05 * np.abs(e_exact).max()

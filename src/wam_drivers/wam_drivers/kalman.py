@@ -43,10 +43,11 @@ the exact step over the gap, and one more at the period, then takes the steady s
 of the nominal period again (its gain and covariance, from the Riccati equation at
 construction: with samples lost every few cycles from the start, the recursion would never
 converge to it). From the steady state both exact steps depend on the gap's length only, so
-their gains are computed once per length (:class:`GapStep`, filterpy's arithmetic) and a gap
-costs two steady steps (~40 µs against ~500 µs for filterpy's two; under load lost samples
-came in runs, each gap's cost making the next cycle late); any other gap (a second one
-before the filter is back, a lasting new period) takes filterpy's steps. The never-frozen
+their gains are computed once per length (:class:`OffNominal`, filterpy's arithmetic) and a
+gap costs two steady steps (~40 µs against ~500 µs for filterpy's two). Lost samples in a
+row, or a new period, take that period's steady state at once (and the exact step back from
+it): under load the loop fell into a half-rate mode, every other sample lost, that
+filterpy's steps at each gap kept up. The never-frozen
 recursion would instead leave the steady state for the ~90 samples its covariance takes to
 converge again (order 3), each with the full update: under
 load, one lost sample cost 14 ms of CPU over the next 90 cycles, and lost samples came every
@@ -74,6 +75,7 @@ CONVERGED = 1e-12
 # Periods closer than this (s) share one discretization: stamps are whole nanoseconds, and the
 # difference of two stamps in float seconds carries ~1e-16 s of rounding that must not count.
 PERIOD_RESOLUTION = 1e-9
+OFF_NOMINAL_KEPT = 64  # periods whose off-nominal steps are cached (stamps of lost samples)
 
 
 def chain_discretization(order: int, period: float) -> tuple[NDArray, NDArray]:
@@ -111,15 +113,20 @@ def thesis_variance(quantum: float) -> float:
 MEASUREMENT_NOISE = {"quantization": quantization_variance, "thesis": thesis_variance}
 
 
-class GapStep(NamedTuple):
-    """The exact steps over one gap length from the steady state (per-channel ``Fᵀ`` of the
-    gap, gain columns of its step, its posterior covariance, gain columns of the next step at
-    the nominal period)."""
+class OffNominal(NamedTuple):
+    """The cached steps at one period off the nominal one: per-channel ``Fᵀ``; from the
+    nominal steady state the gap step's gain columns and posterior covariance and the next
+    (nominal) step's gain columns; the period's own steady state (gain columns, stacked gain,
+    covariance) and the nominal step's gain columns from it."""
 
     transition: NDArray
-    gain: NDArray
-    covariance: NDArray
-    next_gain: NDArray
+    gap_gain: NDArray
+    gap_covariance: NDArray
+    gap_next_gain: NDArray
+    run_gain: NDArray
+    run_stacked_gain: NDArray
+    run_covariance: NDArray
+    run_next_gain: NDArray
 
 
 def _kalman_update(
@@ -182,8 +189,8 @@ class KinematicKalman:
         self.steady_state = steady_state
         # the steady state (period, K, P) the filter returns to after a gap
         self._steady = self._steady_state(period) if steady_state else None
-        self._gap_steps: dict[int, GapStep] = {}  # by gap length (PERIOD_RESOLUTION units)
-        self._pending: GapStep | None = None  # the step after a cached gap step is due
+        self._off_nominal: dict[int, OffNominal] = {}  # by period (PERIOD_RESOLUTION units)
+        self._pending: NDArray | None = None  # gain columns of a step back at the nominal one
         self.initialized = False
 
     def set_period(self, period: float) -> None:
@@ -246,38 +253,45 @@ class KinematicKalman:
         return x[:, 0].copy(), x[:, 1].copy()
 
     def _cached_gap_step(self, positions: NDArray, period: float | None) -> bool:
-        """The two exact steps of a gap (the gap's, then the next at the nominal period) by
-        gains cached per gap length, when the gap starts from the nominal steady state: from
-        the same prior covariance they are the same numbers as filterpy's steps, at the cost
-        of a steady step (a gap costs ~0.5 ms of filterpy otherwise, and under load lost
-        samples came in runs, each gap's cost making the next cycle late). False: not such a
-        step (the caller takes the general path)."""
+        """A step off the nominal period (and the one back at it) by gains cached per period
+        (:class:`OffNominal`), while the filter has the nominal steady state to return to:
+
+        * from the nominal steady state, a gap's exact step and the exact next one (the same
+          numbers as filterpy's, from the same prior covariance);
+        * after a step off the nominal period, another one (lost samples in a row, or a new
+          period) with that period's steady state, then the exact step back from it.
+
+        Each costs a steady step: filterpy's take ~0.25 ms, and under load lost samples came
+        in runs (the loop at half rate, every other sample lost, each gap's filterpy steps
+        making the next cycle late). False: not such a step (the caller's general path).
+        """
+        steady = self._steady
+        if steady is None or abs(steady[0] - self.period) > PERIOD_RESOLUTION:
+            return False  # no nominal steady state (full recursion, or the general path's)
         pending, self._pending = self._pending, None
         if period is None or abs(period - self.period) <= PERIOD_RESOLUTION:
             if pending is None:
                 return False
-            self._gain_step(positions, self._transition, pending.next_gain)
-            steady = self._steady
+            self._gain_step(positions, self._transition, pending)
             self.filter.P = steady[2].copy()
             self._freeze(steady[1])
             return True
-        if pending is not None:  # a second gap: the general path, from the exact posterior
-            self.filter.P = pending.covariance.copy()
-            return False
-        steady = self._steady
-        at_steady_state = (
-            steady is not None
-            and self.converged_gain is not None
-            and abs(steady[0] - self.period) <= PERIOD_RESOLUTION
-        )
-        if not at_steady_state:
-            return False
-        gap = self._gap_steps.get(round(period / PERIOD_RESOLUTION))
-        if gap is None:
-            gap = self._gap_steps[round(period / PERIOD_RESOLUTION)] = self._gap_step(period)
-        self._gain_step(positions, gap.transition, gap.gain)
-        self.converged_gain, self._pending = None, gap
-        self.filter.P = gap.covariance.copy()
+        if pending is None and self.converged_gain is None:
+            return False  # still converging (the start): the general path
+        key = round(period / PERIOD_RESOLUTION)
+        off = self._off_nominal.get(key)
+        if off is None:
+            if len(self._off_nominal) >= OFF_NOMINAL_KEPT:
+                self._off_nominal.clear()
+            off = self._off_nominal[key] = self._off_nominal_steps(period)
+        if pending is None:  # from the nominal steady state: the gap's exact step
+            self._gain_step(positions, off.transition, off.gap_gain)
+            self.filter.P, self.converged_gain = off.gap_covariance.copy(), None
+            self._pending = off.gap_next_gain
+        else:  # off the nominal period again: that period's steady state
+            self._gain_step(positions, off.transition, off.run_gain)
+            self.filter.P, self.converged_gain = off.run_covariance.copy(), off.run_stacked_gain
+            self._pending = off.run_next_gain
         return True
 
     def _gain_step(self, positions: NDArray, transition: NDArray, gain: NDArray) -> None:
@@ -287,23 +301,32 @@ class KinematicKalman:
         x[:] = x @ transition
         x += (positions - x[:, 0])[:, None] * gain
 
-    def _gap_step(self, period: float) -> GapStep:
-        """filterpy's predict/update arithmetic (Joseph form) from the steady state's
-        posterior over a gap of ``period`` s, then at the nominal period."""
+    def _off_nominal_steps(self, period: float) -> OffNominal:
+        """filterpy's predict/update arithmetic (Joseph form) at ``period`` from the nominal
+        steady state's posterior and from ``period``'s own steady state (Riccati), each
+        followed by the step at the nominal period."""
         f, order = self.filter, self.order
         F1, Q1 = chain_discretization(order, period)
         F, Q = np.zeros_like(f.F), np.zeros_like(f.Q)
         F[self._block] = np.tile(F1.ravel(), self.channels)
         Q[self._block] = np.outer(self.intensity, Q1.ravel()).ravel()
-        gain, covariance = _kalman_update(F, Q, f.H, f.R, self._steady[2])
-        next_gain, _ = _kalman_update(f.F, f.Q, f.H, f.R, covariance)
-        columns = "cjc->cj"
-        return GapStep(
+        gap_gain, gap_covariance = _kalman_update(F, Q, f.H, f.R, self._steady[2])
+        _, run_gain, run_covariance = self._steady_state(period)
+        return OffNominal(
             F1.T.copy(),
-            np.einsum(columns, gain.reshape(self.channels, order, self.channels)).copy(),
-            covariance,
-            np.einsum(columns, next_gain.reshape(self.channels, order, self.channels)).copy(),
+            self._columns(gap_gain),
+            gap_covariance,
+            self._columns(_kalman_update(f.F, f.Q, f.H, f.R, gap_covariance)[0]),
+            self._columns(run_gain),
+            run_gain,
+            run_covariance,
+            self._columns(_kalman_update(f.F, f.Q, f.H, f.R, run_covariance)[0]),
         )
+
+    def _columns(self, gain: NDArray) -> NDArray:
+        """Each channel's column of a stacked block-diagonal gain (``channels × order``)."""
+        blocks = gain.reshape(self.channels, self.order, self.channels)
+        return np.einsum("cjc->cj", blocks).copy()
 
     def _steady_step(self, positions: NDArray) -> None:
         """With the converged gain, per channel: ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)``."""
@@ -352,8 +375,7 @@ class KinematicKalman:
     def _freeze(self, gain: NDArray) -> None:
         """Go on with the converged ``gain`` (:meth:`_steady_step`)."""
         self.converged_gain = gain.copy()
-        blocks = self.converged_gain.reshape(self.channels, self.order, self.channels)
-        self._steady_gain = np.einsum("cjc->cj", blocks).copy()
+        self._steady_gain = self._columns(gain)
 
     @property
     def gain(self) -> NDArray:
