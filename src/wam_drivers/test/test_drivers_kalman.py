@@ -342,7 +342,7 @@ def counting_full_steps(kf: KinematicKalman, monkeypatch) -> list:
 
 
 @pytest.mark.parametrize("order", ORDERS)
-def test_cached_gap_steps_are_filterpys_exact_steps(order, monkeypatch):
+def test_off_nominal_steps_are_filterpys_exact_steps(order, monkeypatch):
     """Seeded random quantized motions with 5 % of the samples lost (isolated gaps of 2–4
     periods): the gap steps by cached gains give the estimates of filterpy's exact steps
     over each gap (the general path) to 1e-9 of their range, and cost no filterpy step."""
@@ -356,7 +356,7 @@ def test_cached_gap_steps_are_filterpys_exact_steps(order, monkeypatch):
         KinematicKalman(order, intensity, R, T),
         KinematicKalman(order, intensity, R, T),
     )
-    monkeypatch.setattr(general, "_cached_gap_step", lambda positions, period: False)
+    monkeypatch.setattr(general, "_off_nominal_step", lambda positions, period: False)
     full_steps = counting_full_steps(cached, monkeypatch)
     for k, (period, m) in enumerate(zip(periods, angles, strict=True)):
         before = len(full_steps)

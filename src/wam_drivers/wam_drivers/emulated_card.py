@@ -121,11 +121,11 @@ class EmulatedServoToGo:
         self.base, self.model = base, model
         self.counters = [LS7166() for _ in range(MAX_AXES)]
         self._dac_words = [DAC_ZERO_CODE] * MAX_AXES
-        self._counter_registers = [self._counter_register(offset) for offset in range(DAC_BASE)]
         # the registers of every cycle (counters, DAC words) as one look-up per access
         self._readers: dict[int, Callable[[], int]] = {}
         self._writers: dict[int, Callable[[int], None]] = {}
-        for offset, (counter, is_control) in enumerate(self._counter_registers):
+        for offset in range(DAC_BASE):
+            counter, is_control = self._counter_register(offset)
             self._readers[base + offset] = _reads_zero if is_control else counter.read
             self._writers[base + offset] = counter.command if is_control else counter.write
         self._dac_ports = {base + DAC_BASE + 2 * axis: axis for axis in range(MAX_AXES)}

@@ -242,7 +242,7 @@ class KinematicKalman:
         """
         if not self.initialized:
             self.initialize(positions)
-        elif not self._cached_gap_step(positions, period):
+        elif not self._off_nominal_step(positions, period):
             if period is not None:
                 self.set_period(period)
             if self.converged_gain is None:
@@ -252,7 +252,7 @@ class KinematicKalman:
         x = self._states
         return x[:, 0].copy(), x[:, 1].copy()
 
-    def _cached_gap_step(self, positions: NDArray, period: float | None) -> bool:
+    def _off_nominal_step(self, positions: NDArray, period: float | None) -> bool:
         """A step off the nominal period (and the one back at it) by gains cached per period
         (:class:`OffNominal`), while the filter has the nominal steady state to return to:
 
