@@ -49,20 +49,20 @@ class Transmission:
     # --- positions -------------------------------------------------------------------
     def motor_positions(self, q: np.ndarray) -> np.ndarray:
         """m = j2mp · q (rad at the motor shafts); ``q`` may be (..., 4)."""
-        return np.asarray(q).dot(self.j2mp.T)
+        return np.dot(q, self.mt2jt)  # mt2jt = j2mpᵀ
 
     def joint_positions(self, m: np.ndarray) -> np.ndarray:
         """q = m2jp · m."""
-        return np.asarray(m) @ self.m2jp.T
+        return np.dot(m, self.j2mt)  # j2mt = m2jpᵀ
 
     # --- torques and currents ---------------------------------------------------------
     def motor_torques(self, tau: np.ndarray) -> np.ndarray:
         """τ_m = j2mt · τ."""
-        return np.asarray(tau) @ self.j2mt.T
+        return np.dot(tau, self.m2jp)  # m2jp = j2mtᵀ
 
     def joint_torques(self, tau_m: np.ndarray) -> np.ndarray:
         """τ = mt2jt · τ_m."""
-        return np.asarray(tau_m) @ self.mt2jt.T
+        return np.dot(tau_m, self.j2mp)  # j2mp = mt2jtᵀ
 
     def currents_for(self, tau: np.ndarray) -> np.ndarray:
         """Motor currents (A) that produce joint torques ``tau``."""
@@ -74,14 +74,21 @@ class Transmission:
 
     # --- encoders -----------------------------------------------------------------------
     @cached_property
+    def counter_mask(self) -> int:
+        """``2^bits − 1``: a count ``& mask`` is the count modulo ``2^bits``."""
+        return (1 << self.counter_bits) - 1
+
+    @cached_property
     def radians_per_count(self) -> float:
         return 2.0 * np.pi / self.counts_per_revolution
 
     def encoder_counts(self, motor_angles: np.ndarray, offsets: np.ndarray | int = 0) -> np.ndarray:
         """Raw counter values of motor angles: quantized (floor), plus the counters' power-up
         ``offsets`` (counts at zero angle), wrapped to the counter width."""
-        counts = np.floor(np.asarray(motor_angles) / self.radians_per_count).astype(np.int64)
-        return np.mod(counts + offsets, 1 << self.counter_bits)
+        counts = np.floor(np.divide(motor_angles, self.radians_per_count)).astype(np.int64)
+        counts += offsets
+        counts &= self.counter_mask  # modulo 2^bits (two's complement)
+        return counts
 
     def unwrap_counts(self, raw: np.ndarray, previous: np.ndarray) -> np.ndarray:
         """Continuous counts from raw wrapped counts, given the previous continuous counts.

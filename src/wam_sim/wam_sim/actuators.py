@@ -86,6 +86,7 @@ class Actuators:
     ) -> None:
         self.transmission = transmission
         self.saturation_current = np.asarray(saturation_current, dtype=float)
+        self._negative_saturation = -self.saturation_current
         self.command_limit = float(command_limit)
         self.ripple = ripple
         self.torque_noise_std = np.asarray(torque_noise_std, dtype=float)
@@ -110,7 +111,7 @@ class Actuators:
 
     def applied_currents(self, currents: np.ndarray) -> np.ndarray:
         """Amplifier output: the command clipped to the amplifier current limits."""
-        return np.minimum(np.maximum(currents, -self.saturation_current), self.saturation_current)
+        return np.minimum(np.maximum(currents, self._negative_saturation), self.saturation_current)
 
     def joint_torque(self, currents: np.ndarray, q: np.ndarray) -> np.ndarray:
         """Joint torques (N·m) for a validated command at joint angles ``q``."""

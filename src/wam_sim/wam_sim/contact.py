@@ -154,13 +154,16 @@ def walls_through(centres: np.ndarray, radius: float, opening: np.ndarray) -> li
     return [Surface(c - radius * n, n) for c, n in zip(centres, normals, strict=True)]
 
 
-def _normal_blocks(normals: np.ndarray, count: int, stride: int) -> np.ndarray:
-    """``count × count·stride`` matrix whose row ``k`` holds normal ``k mod len(normals)`` at
-    column ``stride·k``: applied to vectors stacked ``stride`` apart, it takes their normal
-    components."""
-    blocks = np.zeros((count, count * stride))
-    for k in range(count):
-        blocks[k, stride * k : stride * k + 3] = normals[k % len(normals)]
+def _placement_map(local_centres: np.ndarray) -> np.ndarray:
+    """``3m × 12`` matrix taking ``[vec(R); o]`` (a placement's rotation, row-major, and
+    origin) to the points ``R pᵢ + o`` of the local points ``pᵢ`` (rows of ``local_centres``),
+    stacked."""
+    m = len(local_centres)
+    blocks = np.zeros((3 * m, 12))
+    for i, p in enumerate(local_centres):
+        for a in range(3):
+            blocks[3 * i + a, 3 * a : 3 * a + 3] = p
+            blocks[3 * i + a, 9 + a] = 1.0
     return blocks
 
 
@@ -180,6 +183,10 @@ class ContactKinematics:
         self.frame_ids = [model.getFrameId(f) for f in environment.frames]
         m = environment.count
         self.normals = np.array([s.normal for s in environment.surfaces]).reshape(m, 3)
+        self.normals.setflags(write=False)  # shared by every cycle's ground truth
+        #: the impulses of a cycle without impacts (read-only, shared)
+        self.no_impulses = np.zeros(m)
+        self.no_impulses.setflags(write=False)
         self.offsets = np.array(
             [
                 s.normal @ s.point + r
@@ -187,33 +194,40 @@ class ContactKinematics:
             ]
         )
         self._offsets = self.offsets.tolist()
-        # The points [c₁ … c_m, c̈₁ … c̈_m, 1] (centres, their accelerations at q̈ = 0, a 1)
-        # map in one product to the terms [N₁ᵀ … N_mᵀ, φ, Ṅ_jᵀ q̇]: the contact wrenches
+        self._parent = self._common_parent(model)
+        # the centres in the parent joint's frame
+        local_centres = np.array(
+            [model.frames[f].placement.translation for f in self.frame_ids]
+        ).reshape(m, 3)
+        # The points [vec(R), o, c̈₁ … c̈_m, 1] (the parent joint's placement, the centres'
+        # accelerations at q̈ = 0, a 1) map in one product to the terms [c₁ … c_m,
+        # N₁ᵀ … N_mᵀ, φ, Ṅ_jᵀ q̇]: the centres cᵢ = R pᵢ + o, the contact wrenches
         # Nᵢᵀ = [nᵢ; cᵢ × nᵢ]ᵀ (Eq. 4.2.6), whose products with the frames' Jacobian in the
         # WORLD convention are the rows N_jᵀ, the gaps φᵢ = nᵢᵀ cᵢ − offsetᵢ and the drifts
         # nᵢᵀ c̈ᵢ. The terms end with φ̇ = N_jᵀ q̇.
-        self._points = np.ones(6 * m + 1)
-        self.centres = self._points[: 3 * m].reshape(m, 3)
-        self._accelerations = self._points[3 * m : -1].reshape(m, 3)
-        wrenches = np.zeros((6 * m, 6 * m + 1))
-        for i, n in enumerate(self.normals):
-            wrenches[6 * i : 6 * i + 3, -1] = n
-            wrenches[6 * i + 3 : 6 * i + 6, 3 * i : 3 * i + 3] = pin.skew(n).T
-        offsets = np.concatenate([-self.offsets, np.zeros(m)])[:, None]
-        gaps = np.hstack([_normal_blocks(self.normals, 2 * m, 3), offsets])
-        self._point_map = np.vstack([wrenches, gaps])
-        self._terms = np.zeros(9 * m)
-        self._wrench_rows = self._terms[: 6 * m].reshape(m, 6)
-        self._parent = self._common_parent(model)
-        # the centres in the parent joint's frame, and views of the data last evaluated
-        self._local_centres = np.array(
-            [model.frames[f].placement.translation for f in self.frame_ids]
-        ).reshape(m, 3)
+        self._points = np.ones(12 + 3 * m + 1)
+        self._rotation = self._points[:9].reshape(3, 3)
+        self._origin = self._points[9:12]
+        self._accelerations = self._points[12:-1].reshape(m, 3)
+        centres = _placement_map(local_centres)
+        point_map = np.zeros((12 * m, len(self._points)))
+        point_map[: 3 * m, :12] = centres
+        for i, (n, offset) in enumerate(zip(self.normals, self.offsets, strict=True)):
+            centre = centres[3 * i : 3 * i + 3]
+            point_map[3 * m + 6 * i : 3 * m + 6 * i + 3, -1] = n
+            point_map[3 * m + 6 * i + 3 : 3 * m + 6 * i + 6, :12] = pin.skew(n).T @ centre
+            point_map[9 * m + i, :12], point_map[9 * m + i, -1] = n @ centre, -offset
+            point_map[10 * m + i, 12 + 3 * i : 15 + 3 * i] = n
+        self._point_map = point_map[: 11 * m]
+        self._terms = np.zeros(12 * m)
+        self.centres = self._terms[: 3 * m].reshape(m, 3)
+        self._wrench_rows = self._terms[3 * m : 9 * m].reshape(m, 6)
+        self._mapped = self._terms[: 11 * m]
         self._data: pin.Data | None = None
-        self._jacobian = self._rotation = self._origin = np.zeros(0)
+        self._placement = self._jacobian = np.zeros(0)
         self.rows = np.zeros((m, model.nv))
         #: [φ; Ṅ_jᵀ q̇; φ̇] in one vector (for linear combinations of all three)
-        self.state = self._terms[6 * m :]
+        self.state = self._terms[9 * m :]
         self.gap, self.drift, self.gap_rate = (self.state[k * m : (k + 1) * m] for k in range(3))
 
     @property
@@ -237,22 +251,21 @@ class ContactKinematics:
         refills them in place)."""
         placement = data.oMi[self._parent]
         self._data, self._jacobian = data, data.J
-        self._rotation, self._origin = placement.rotation, placement.translation
+        self._placement = (placement.rotation, placement.translation)
 
     def evaluate(self, data: pin.Data, q: np.ndarray, v: np.ndarray) -> None:
         """Also leaves ``data`` as :func:`pinocchio.computeAllTerms` at ``(q, q̇)`` does (``H``,
         ``C`` and the kinematics), ready for the KKT solve of ``pinocchio.forwardDynamics``."""
-        model, m = self.model, len(self.frame_ids)
+        model = self.model
         pin.computeAllTerms(model, data, q, v)
         if data is not self._data:
             self._bind(data)
-        self._local_centres.dot(self._rotation.T, out=self.centres)
-        self.centres += self._origin
+        self._rotation[...], self._origin[...] = self._placement
         for i, fid in enumerate(self.frame_ids):
             self._accelerations[i] = pin.getFrameClassicalAcceleration(
                 model, data, fid, LOCAL_WORLD_ALIGNED
             ).linear
-        self._point_map.dot(self._points, out=self._terms[: 8 * m])
+        self._point_map.dot(self._points, out=self._mapped)
         self._wrench_rows.dot(self._jacobian, out=self.rows)
         self.rows.dot(v, out=self.gap_rate)
 
@@ -273,10 +286,6 @@ class ContactKinematics:
 
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting
-        through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes
-        (the wrench rows of :meth:`evaluate`'s point map, for these centres)."""
-        m = len(self.frame_ids)
-        points = np.zeros(6 * m + 1)
-        points[: 3 * m], points[-1] = np.asarray(centres).reshape(-1), 1.0
-        rows = self._point_map[: 6 * m].dot(points).reshape(m, 6)
-        return pin.Force(forces.dot(rows))
+        through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes."""
+        rows = np.hstack([self.normals, np.cross(np.reshape(centres, (-1, 3)), self.normals)])
+        return pin.Force(np.asarray(forces).dot(rows))

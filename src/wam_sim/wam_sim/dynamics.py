@@ -137,6 +137,7 @@ class ContactDynamics:
         self._active: list[int] = []
         self._all_active = environment.count == 0
         self._rows_independent: bool | None = None
+        self._bilateral = False
         self._free = environment.count == 0
         self._compliant = not self._free and environment.kind is ContactKind.COMPLIANT
         #: whether the environment's contacts are rigid (complementarity, impacts)
@@ -151,9 +152,16 @@ class ContactDynamics:
         """Fix the rigid active set (for the stages of a sub-step)."""
         self.in_contact[:] = in_contact
         self._in_contact = self.in_contact.tolist()
-        self._rows_independent = None
         self._active = np.flatnonzero(self.in_contact).tolist()
         self._all_active = len(self._active) == len(self._in_contact)
+        self._reset_rank()
+
+    def _reset_rank(self) -> None:
+        """Forget the active rows' rank (checked again at the next :meth:`acceleration`);
+        one active contact has independent rows, so the bilateral fast path holds at once."""
+        single = len(self._active) == 1
+        self._rows_independent = True if single else None
+        self._bilateral = self.rigid and single and self._all_active
 
     def update_active_set(self, q: np.ndarray, v: np.ndarray) -> bool:
         """Active set at ``q``: entered at ``φ ≤ 0``, kept while ``φ ≤ HOLD_TOLERANCE``.
@@ -162,7 +170,7 @@ class ContactDynamics:
         ``(q, q̇)``, whose terms the next :meth:`acceleration` at that state reuses (returns
         ``True``); otherwise from forward kinematics only (returns ``False``).
         """
-        self._rows_independent = None
+        self._reset_rank()
         evaluated = bool(self._active)
         if evaluated:
             self.contacts.evaluate(self.data, q, v)
@@ -210,39 +218,50 @@ class ContactDynamics:
         :attr:`data` (see :meth:`update_active_set`)."""
         if self._free:
             return pin.aba(self.model, self.data, q, v, tau).copy()
-        if self._compliant:
-            self.contacts.evaluate(self.data, q, v)
-            return self._compliant_acceleration(q, v, tau)
-        active = self._active
-        if not active:
+        contacts = self.contacts
+        if self._bilateral:  # every contact in the active set, independent rows
+            if not evaluated:
+                contacts.evaluate(self.data, q, v)
+            drift = self._stabilisation.dot(contacts.state)
+            return self._kkt_acceleration(q, v, tau, contacts.rows, drift)
+        if self.rigid and not self._active:
             self.forces[:] = 0.0
             return pin.aba(self.model, self.data, q, v, tau).copy()
-        contacts = self.contacts
         if not evaluated:
             contacts.evaluate(self.data, q, v)
-        drift = self._stabilisation.dot(contacts.state)  # stabilised_drift(), inlined
-        if self._all_active:
-            rows = contacts.rows
-        else:
-            rows, drift = contacts.rows[active], drift[active]
-        # Usually every active contact pushes: then the bilateral KKT solution (Pinocchio's
-        # forwardDynamics on the terms evaluate computed) is the complementarity solution.
-        # Otherwise (or with dependent rows) solve the LCP.
+        if self._compliant:
+            return self._compliant_acceleration(q, v, tau)
+        rows, drift = contacts.rows, self._stabilisation.dot(contacts.state)
+        if not self._all_active:
+            rows, drift = rows[self._active], drift[self._active]
         if self._rows_independent is None:  # once per sub-step: the rank does not change within
-            self._rows_independent = len(active) == 1 or _independent(rows)
+            self._rows_independent = _independent(rows)
+            self._bilateral = self._rows_independent and self._all_active
         if self._rows_independent:
-            a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
-            lam = self.data.lambda_c.tolist()
-            if min(lam) >= 0.0:  # (a NaN here makes q̈ NaN, which the step rejects)
-                if self._all_active:
-                    self.forces[:] = lam
-                else:
-                    self._store_forces(active, lam)
-                return a.copy()
+            return self._kkt_acceleration(q, v, tau, rows, drift)
+        return self._lcp_acceleration(q, v, tau, rows, drift)
+
+    def _kkt_acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, rows: np.ndarray, drift: np.ndarray
+    ) -> np.ndarray:
+        """Eq. 4.2.19 on the active rows by Pinocchio's KKT solve (``forwardDynamics`` on the
+        terms :meth:`ContactKinematics.evaluate` left in :attr:`data`): the complementarity
+        solution when every active contact pushes (the usual case), else the LCP's."""
+        a = pin.forwardDynamics(self.model, self.data, tau, rows, drift, 0.0)
+        lam = self.data.lambda_c.tolist()
+        if min(lam) >= 0.0:  # (a NaN here makes q̈ NaN, which the step rejects)
+            self._store_forces(self._active, lam)
+            return a.copy()
+        return self._lcp_acceleration(q, v, tau, rows, drift)
+
+    def _lcp_acceleration(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, rows: np.ndarray, drift: np.ndarray
+    ) -> np.ndarray:
+        """Eq. 4.2.19 with the active set of the LCP (:func:`solve_unilateral`)."""
         a_free = pin.aba(self.model, self.data, q, v, tau).copy()
         HinvG = pin.computeMinverse(self.model, self.data, q) @ rows.T
         lam = solve_unilateral(rows @ HinvG, rows @ a_free + drift)
-        self._store_forces(active, lam)
+        self._store_forces(self._active, lam)
         return a_free + HinvG @ lam
 
     def _store_forces(self, active: list[int], lam: list[float] | np.ndarray) -> None:
@@ -347,6 +366,9 @@ class Integrator:
         self.friction = friction
         self.stops = stops
         self._stages = np.zeros((6, dynamics.model.nv))
+        # the states [q; q̇] of stages 2–4, and views of their rows
+        self._stage_states = np.zeros((3, 2, dynamics.model.nv))
+        self._stage_rows = [(x[0], x[1]) for x in self._stage_states]
         self.substeps = substeps
 
     @property
@@ -391,10 +413,10 @@ class Integrator:
         stages = self._stages
         coefficients = self._coefficients if h == self._h else rk4_coefficients(h)
         stages[0], stages[1], stages[2] = q, v, a1
-        for k in range(3):
-            x = coefficients[k].dot(stages)
-            stages[3 + k] = self.derivative(x[0], x[1], tau)
-        x = coefficients[3].dot(stages)
+        for k, (q_k, v_k) in enumerate(self._stage_rows):
+            coefficients[k].dot(stages, out=self._stage_states[k])
+            stages[3 + k] = self.derivative(q_k, v_k, tau)
+        x = coefficients[3].dot(stages)  # a new array: the step's result is kept
         return x[0], x[1], stages[5].copy()
 
     def _locate_impact(

@@ -409,9 +409,10 @@ class Simulator:
         q1, v1 = step.positions, step.velocities
         if not math.isfinite(q1.dot(q1) + v1.dot(v1)):  # any NaN or inf, or an overflow
             raise FloatingPointError(f"integration diverged at cycle {self.cycle}")
-        impulses = np.zeros(self.environment.count)
-        for impact in step.impacts:
-            impulses += impact.impulses
+        contacts = self.dynamics.contacts
+        impulses = contacts.no_impulses
+        if step.impacts:
+            impulses = sum(impact.impulses for impact in step.impacts)
         truth = CycleTruth(
             self.cycle,
             self.time,
@@ -421,7 +422,7 @@ class Simulator:
             tau,
             step.start.forces,
             step.start.centres,
-            self.dynamics.contacts.normals.copy(),
+            contacts.normals,
             impulses,
             step.impacts,
         )
