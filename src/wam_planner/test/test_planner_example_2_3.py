@@ -41,6 +41,16 @@ def test_example_2_3_converges_quadratically_inside_the_joint_limits(planner, ex
     assert np.max(np.abs(constraint(knots).value)) <= 1e-10
 
 
+def test_example_2_3_keeps_its_numbers(example) -> None:
+    """The optimum and the time scaling of Example 2.3 as first reproduced (issue 8 keeps them)."""
+    _, plan = example
+    assert plan.solution.cost == pytest.approx(-1.976014980666138, rel=1e-12)
+    assert plan.time_scale == pytest.approx(1.5471679096366298, rel=1e-9)
+    np.testing.assert_allclose(
+        plan.solution.knots[32], [1.53365594, 1.32066676, -1.56159869, 2.39114536], atol=1e-8
+    )
+
+
 def test_a2_3_samples_stay_on_the_sphere_at_1_khz(planner, example) -> None:
     request, plan = example
     s = plan.samples

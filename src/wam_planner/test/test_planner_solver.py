@@ -33,6 +33,19 @@ def test_example_2_1_knots_match_the_cubic_within_0_1_percent() -> None:
     assert 3e-3 < errors[9] < 5e-3  # the discretization error quoted as about 0.4 %
 
 
+def test_examples_2_1_and_2_2_keep_their_numbers() -> None:
+    """Costs and errors as first reproduced (issue 8 keeps them)."""
+    for points, error, cost in (
+        (9, 0.003604898041299129, 4705.882352941173),
+        (19, 0.000914675622419083, 4776.11940298507),
+        (29, 0.0004076492241826613, 4789.3569844789345),
+    ):
+        solution = example_2_1.solve_cubic(points)
+        assert example_2_1.relative_error(solution) == pytest.approx(error, rel=1e-9)
+        assert solution.cost == pytest.approx(cost, rel=1e-12)
+    assert example_2_2.solve_sphere().cost == pytest.approx(86.30296820706695, rel=1e-12)
+
+
 def test_example_2_1_error_decreases_as_h_squared() -> None:
     def max_error(points: int) -> float:
         s = example_2_1.solve_cubic(points)
