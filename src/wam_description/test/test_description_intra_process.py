@@ -1,5 +1,7 @@
 """Intra-process delivery between the nodes of one process, on stand-ins of rclpy nodes."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
@@ -9,16 +11,24 @@ from wam_description.fixed_layout import subscribe
 
 
 class DdsPublisher:
-    def __init__(self, topic: str, readers: int = 2, qos=None) -> None:
+    def __init__(self, topic: str, readers: int = 2, qos=None, event_callbacks=None) -> None:
         self.topic_name, self.sent, self.readers = topic, [], readers  # e.g. a recorder and
         if qos is not None:  # `ros2 topic echo`
             self.qos_profile = qos
+        self.event_callbacks = event_callbacks
+        self.count_calls = 0
 
     def publish(self, msg) -> None:
         self.sent.append(msg)
 
     def get_subscription_count(self) -> int:
+        self.count_calls += 1
         return self.readers
+
+    def match(self, readers: int) -> None:
+        """Readers (un)matched: the executor delivers the publisher's matched event."""
+        self.readers = readers
+        self.event_callbacks.matched(SimpleNamespace(current_count=readers))
 
 
 class Node:
@@ -30,8 +40,8 @@ class Node:
     def resolve_topic_name(self, topic: str) -> str:
         return topic if topic.startswith("/") else f"{self.namespace}/{topic}"
 
-    def create_publisher(self, msg_type, topic: str, qos) -> DdsPublisher:
-        return DdsPublisher(self.resolve_topic_name(topic))
+    def create_publisher(self, msg_type, topic: str, qos, event_callbacks=None) -> DdsPublisher:
+        return DdsPublisher(self.resolve_topic_name(topic), event_callbacks=event_callbacks)
 
     def create_subscription(self, msg_type, topic: str, callback, qos, raw: bool):
         self.dds_subscriptions.append((self.resolve_topic_name(topic), callback))
@@ -52,14 +62,16 @@ def joint_states(position) -> bytes:
     return writer.serialized()
 
 
-def test_off_by_default_the_dds_entities_are_returned_unchanged(monkeypatch):
+def test_off_by_default_everything_goes_over_dds(monkeypatch):
     monkeypatch.setattr(intra_process, "_STATE", intra_process._Registry())
     node = Node()
     pub = intra_process.publisher(node, JointState, "joint_states", 1)
-    assert isinstance(pub, DdsPublisher)
     subscribe(node, loop_messages.joint_states(), "joint_states", print, 1)
     assert [t for t, _ in node.dds_subscriptions] == ["/ns/joint_states"]
     assert intra_process.connect() == []
+    data = joint_states([0.1, 0.2, 0.3, 0.4])
+    pub.publish(data)
+    assert pub.publisher.sent == [data] and pub.local == []
 
 
 def test_a_topic_published_in_the_process_is_delivered_in_process_and_over_dds(registry):
@@ -170,15 +182,34 @@ def test_without_a_dds_reader_nothing_is_written_to_dds_unless_latched(registry,
 
     qos = QoSProfile(depth=1, durability=DurabilityPolicy[durability.upper()])
     driver, estimator, received = Node(), Node(), []
-    driver.create_publisher = lambda msg_type, topic, q: DdsPublisher(
-        driver.resolve_topic_name(topic), readers=0, qos=qos
+    driver.create_publisher = lambda msg_type, topic, q, event_callbacks: DdsPublisher(
+        driver.resolve_topic_name(topic), readers=0, qos=qos, event_callbacks=event_callbacks
     )
     subscribe(estimator, loop_messages.joint_states(), "joint_states", received.append, 1)
     pub = intra_process.publisher(driver, JointState, "joint_states", qos)
     intra_process.connect()
     first, second = joint_states([0.1, 0.2, 0.3, 0.4]), joint_states([0.5, 0.6, 0.7, 0.8])
     pub.publish(first)
-    pub.publisher.readers = 1  # e.g. `ros2 bag record` matched
+    pub.publisher.match(1)  # e.g. `ros2 bag record` matched
     pub.publish(second)
-    assert pub.publisher.sent == ([first, second] if durability == "transient_local" else [second])
-    assert len(received) == 2  # in-process delivery does not depend on DDS readers
+    pub.publisher.match(0)  # and stopped
+    pub.publish(first)
+    volatile = [second]
+    assert pub.publisher.sent == (
+        [first, second, first] if durability == "transient_local" else volatile
+    )
+    assert len(received) == 3  # in-process delivery does not depend on DDS readers
+
+
+def test_the_matched_readers_are_counted_by_events_not_asked_at_each_message(registry):
+    node = Node()
+    pub = intra_process.publisher(node, JointState, "joint_states", 1)
+    asked = pub.publisher.count_calls  # once, at creation: readers matched before any event
+    assert pub.get_subscription_count() == 2
+    pub.publisher.match(0)
+    for _ in range(3):
+        pub.publish(joint_states([0.0, 0, 0, 0]))
+    assert pub.get_subscription_count() == 0 and pub.publisher.sent == []
+    pub.publisher.match(1)
+    assert pub.get_subscription_count() == 1
+    assert pub.publisher.count_calls == asked == 1

@@ -23,7 +23,9 @@ Semantics, as rclcpp's with intra-process communication on:
 
 Intra-process delivery is off unless :func:`enable` is called before the nodes are made; it
 matches publishers and subscriptions once every node exists (:func:`connect`, called by
-``node_support.run_node``).
+``node_support.run_node``). On or off, a publisher made by :func:`publisher` writes to DDS
+only while a DDS reader is matched (or transient local); it counts its readers by its
+*matched* event, so no message costs a middleware query.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.qos import DurabilityPolicy
 from rclpy.serialization import serialize_message
 
@@ -40,22 +43,34 @@ Callback = Callable[[bytes], None]
 
 class IntraPublisher:
     """A DDS publisher that also hands each message to the process' subscribers of its
-    topic (:attr:`local`, set by :func:`connect`). Other attributes are the publisher's."""
+    topic (:attr:`local`, set by :func:`connect`). Other attributes are the publisher's.
 
-    def __init__(self, publisher: Any) -> None:
-        self.publisher = publisher
+    :attr:`readers` is the number of matched DDS readers, kept by the publisher's *matched*
+    event (as the executor delivers it) instead of asking the middleware at each message
+    (``get_subscription_count()``, ~1.6 µs a call, several per cycle in the loop).
+    """
+
+    def __init__(self, node: Any, msg_type: Any, topic: str, qos: Any) -> None:
         self.local: list[Callback] = []
-        qos = getattr(publisher, "qos_profile", None)
+        self.publisher = node.create_publisher(
+            msg_type, topic, qos, event_callbacks=PublisherEventCallbacks(matched=self._matched)
+        )
+        self.readers = self.publisher.get_subscription_count()  # matched before any event
+        qos = getattr(self.publisher, "qos_profile", None)
         self._latched = qos is not None and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
 
+    def _matched(self, status: Any) -> None:
+        self.readers = status.current_count
+
     def publish(self, msg: Any) -> None:
-        if self._latched or self.publisher.get_subscription_count():  # a DDS reader is matched
+        if self._latched or self.readers:  # a DDS reader is matched
             self.publisher.publish(msg)
         if self.local:
             _deliver(self.local, msg if isinstance(msg, bytes) else serialize_message(msg))
 
     def get_subscription_count(self) -> int:
-        return self.publisher.get_subscription_count() + len(self.local)
+        """Matched DDS readers and in-process subscriptions (no middleware call)."""
+        return self.readers + len(self.local)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self.publisher, name)
@@ -81,14 +96,13 @@ def enable() -> None:
     _STATE.enabled = True
 
 
-def publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> Any:
-    """``node.create_publisher(msg_type, topic, qos)``, delivering in-process too when
-    intra-process delivery is on (an :class:`IntraPublisher`)."""
-    dds = node.create_publisher(msg_type, topic, qos)
-    if not _STATE.enabled:
-        return dds
-    wrapped = IntraPublisher(dds)
-    _STATE.publishers.setdefault(dds.topic_name, []).append(wrapped)
+def publisher(node: Any, msg_type: Any, topic: str, qos: Any) -> IntraPublisher:
+    """``node.create_publisher(msg_type, topic, qos)`` as an :class:`IntraPublisher`: it
+    writes to DDS only while a DDS reader is matched (or transient local), and delivers
+    in-process too when intra-process delivery is on."""
+    wrapped = IntraPublisher(node, msg_type, topic, qos)
+    if _STATE.enabled:
+        _STATE.publishers.setdefault(wrapped.topic_name, []).append(wrapped)
     return wrapped
 
 

@@ -65,6 +65,7 @@ and never reach the integrator. A diverging integration resets the arm to
 from __future__ import annotations
 
 import time
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -78,7 +79,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_msgs.msg import TFMessage
 
-from wam_description import loop_messages, names
+from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
 from wam_description.node_support import (
     LATCHED,
@@ -402,26 +403,28 @@ class SimNode(Node):
 
     def _make_interfaces(self, diagnostics_period: float) -> None:
         pub = self.create_publisher
-        self.clock_pub = pub(Clock, names.CLOCK_TOPIC, PUBLISHED)
+        # the topics published only while read (their matched readers counted by events)
+        read = partial(intra_process.publisher, self)
+        self.clock_pub = read(Clock, names.CLOCK_TOPIC, PUBLISHED)
         # The sensors go over DDS even to the loop's nodes in this process (layout single):
         # taking them from DDS is what hands the executor the thread once per cycle (timers,
         # services, actions); an executor task in its place (create_task) stalled the loop
         # for up to ~30 ms a cycle on a loaded machine (2026-12-21).
         self.counts_pub = pub(EncoderCounts, names.ENCODER_COUNTS_TOPIC, PUBLISHED)
         self.ft_pub = pub(WrenchStamped, names.FT_RAW_TOPIC, PUBLISHED)
-        self.state_pub = pub(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
-        self.acceleration_pub = pub(
+        self.state_pub = read(JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC, PUBLISHED)
+        self.acceleration_pub = read(
             JointAccelerations, names.SIM_GROUND_TRUTH_JOINT_ACCELERATIONS_TOPIC, PUBLISHED
         )
         self.contact_pubs = [
-            pub(WrenchStamped, names.sim_contact_wrench_topic(i), PUBLISHED)
+            read(WrenchStamped, names.sim_contact_wrench_topic(i), PUBLISHED)
             for i in range(MAX_CONTACTS)
         ]
         self.impulse_pubs = [
             pub(WrenchStamped, names.sim_contact_impulse_topic(i), IMPULSES)
             for i in range(MAX_CONTACTS)
         ]
-        self.tf_pub = pub(TFMessage, names.TF_TOPIC, TF)
+        self.tf_pub = read(TFMessage, names.TF_TOPIC, TF)
         self.tf_static_pub = pub(TFMessage, names.TF_STATIC_TOPIC, LATCHED)
         self.description_pub = pub(String, names.ROBOT_DESCRIPTION_TOPIC, LATCHED)
         subscribe(
@@ -461,7 +464,7 @@ class SimNode(Node):
         """/clock, encoder counts and the raw JR3 wrench of the current cycle."""
         sim = self.sim
         sec, nanosec = divmod(sim.cycle * self.period_ns, 1_000_000_000)
-        if self.clock_pub.get_subscription_count():  # nodes with use_sim_time
+        if self.clock_pub.readers:  # nodes with use_sim_time
             clock = self.clock_out
             clock["clock.sec"][()], clock["clock.nanosec"][()] = sec, nanosec
             self.clock_pub.publish(clock.serialized())
@@ -477,27 +480,29 @@ class SimNode(Node):
     def publish_truth(self, truth: CycleTruth) -> None:
         """The integrated cycle's ground truth, on the topics someone subscribes to (no
         message is built for a topic nobody reads: the loop's CPU goes to the loop)."""
-        stamp = self.stamp(truth.cycle)
-        if self.state_pub.get_subscription_count():
+        sec, nanosec = divmod(truth.cycle * self.period_ns, 1_000_000_000)
+        if self.state_pub.readers:
             state = self.state_out
-            state.stamp(stamp.sec, stamp.nanosec)
+            state.stamp(sec, nanosec)
             state["position"][:], state["velocity"][:] = truth.positions, truth.velocities
             state["effort"][:] = truth.torques
             self.state_pub.publish(state.serialized())
-        if self.acceleration_pub.get_subscription_count():
+        for impact in truth.impacts:
+            self.publish_impulses(truth, impact)
+        accelerations = self.acceleration_pub.readers
+        contacts = any(p.readers for p in self.contact_pubs)
+        tf = self.tf_every and truth.cycle % self.tf_every == 0 and self.tf_pub.readers
+        if not (accelerations or contacts or tf):
+            return
+        stamp = Time(sec=sec, nanosec=nanosec)
+        if accelerations:
             acceleration = self.acceleration_msg
             acceleration.header.stamp = stamp
             acceleration.acceleration = truth.accelerations.tolist()
             self.acceleration_pub.publish(acceleration)
-        if any(p.get_subscription_count() for p in self.contact_pubs):
+        if contacts:
             self.publish_contact_wrenches(truth, stamp)
-        for impact in truth.impacts:
-            self.publish_impulses(truth, impact)
-        if (
-            self.tf_every
-            and truth.cycle % self.tf_every == 0
-            and self.tf_pub.get_subscription_count()
-        ):
+        if tf:
             moving = self.transforms.moving_transforms(truth.positions)
             self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
 
