@@ -91,6 +91,7 @@ class NewtonSettings:
     curvature: float = 1e-10  # κ of the curvature test, relative to the same
     penalty_margin: float = 1.5  # ρ ≥ margin × max |μ| in the ℓ₁ merit
     boundary_fraction: float = 0.99  # of a slack or λ one step may use up
+    dual_safeguard: float = 1e10  # κ: λ stays within [τ/(κ s), κ τ/s] after each step
     restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
     restoration_tolerance: float = 1e-10  # m: h C then stays far below the final tolerance
     boundary_tolerance: float = 1e-9
@@ -375,21 +376,33 @@ class _KKT:
         return self.disc.h * float(np.sum(np.abs(ev.equalities.value)))
 
     def boundary_fraction(self, v: NDArray, ev: Evaluation, d: NDArray, fraction: float) -> float:
-        """Largest length ≤ 1 that uses up at most ``fraction`` of every λ and linearised s."""
+        """Largest length ≤ 1 that uses up at most ``fraction`` of every linearised slack s."""
         if not self.mi:
             return 1.0
-        step = self.split(d)
-        decrease = np.concatenate(
-            [
-                np.einsum("kjp,kp->kj", ev.inequalities.gradient, step.x).reshape(-1),
-                -step.lam.reshape(-1),
-            ]
-        )
-        room = np.concatenate([-ev.inequalities.value.reshape(-1), self.split(v).lam.reshape(-1)])
-        moving = decrease > 0.0
-        if not np.any(moving):
+        decrease = np.einsum("kjp,kp->kj", ev.inequalities.gradient, self.split(d).x)
+        return _fraction(-ev.inequalities.value, decrease, fraction)
+
+    def dual_fraction(self, v: NDArray, d: NDArray, fraction: float) -> float:
+        """Largest length ≤ 1 that uses up at most ``fraction`` of every λ (the dual step)."""
+        if not self.mi:
             return 1.0
-        return min(1.0, float(np.min(fraction * room[moving] / decrease[moving])))
+        return _fraction(self.split(v).lam, -self.split(d).lam, fraction)
+
+    def dual_step(self, d: NDArray, primal: float, dual: float) -> NDArray:
+        """d with its (y, μ) part scaled by the primal length and its λ part by the dual one."""
+        scaled = primal * d
+        scaled[self.lam_index] = dual * d[self.lam_index]
+        return scaled
+
+    def safeguard(self, v: NDArray, ev: Evaluation, kappa: float) -> NDArray:
+        """v with each λ kept within [τ/(κ s), κ τ/s] (Wächter & Biegler 2006, Eq. 16): the
+        separate dual step cannot take λ far from the central path λ s = τ."""
+        if not self.mi or self.barrier <= 0.0:
+            return v
+        central = self.barrier / -ev.inequalities.value.reshape(-1)
+        v = v.copy()
+        v[self.lam_index] = np.clip(v[self.lam_index], central / kappa, kappa * central)
+        return v
 
     def restore(self, v: NDArray, settings: NewtonSettings) -> NDArray:
         """v with each knot moved back onto Cᵢ(yₖ) = 0 by minimal-norm Gauss–Newton steps.
@@ -423,6 +436,15 @@ class _KKT:
             value = np.where(better[:, None], trial_value, value)
             gradient = np.where(better[:, None, None], trial_gradient, gradient)
         return self.join(Iterate(y, q.mu, q.lam))
+
+
+def _fraction(room: NDArray, decrease: NDArray, fraction: float) -> float:
+    """min(1, fraction × room / decrease) over the entries that decrease (fraction to the
+    boundary)."""
+    moving = decrease > 0.0
+    if not np.any(moving):
+        return 1.0
+    return min(1.0, float(np.min(fraction * room[moving] / decrease[moving])))
 
 
 @functools.cache
@@ -512,15 +534,19 @@ def _line_search(
 ) -> tuple[NDArray, float, NDArray, Evaluation] | None:
     """Backtracking on the ℓ₁ merit at restored points (:meth:`_KKT.restore`).
 
-    The first trial length respects the fraction to the boundary. A pure Newton step (δ = 0)
-    may also pass by reducing ‖F‖, which avoids the Maratos effect of the ℓ₁ merit near the
-    solution. Returns (point, length, F, evaluation), or ``None`` below ``min_step``.
+    The first trial length respects the fraction to the boundary of the slacks; λ takes its
+    own step, the fraction to the boundary of λ (as in IPOPT, Wächter & Biegler 2006 §2.2),
+    so that a bound multiplier going to zero does not stall the primal step, and is then
+    kept near the central path (:meth:`_KKT.safeguard`). A pure Newton step (δ = 0) may also
+    pass by reducing ‖F‖, which avoids the Maratos effect of the ℓ₁ merit near the solution.
+    Returns (point, length, F, evaluation), or ``None`` below ``min_step``.
     """
     merit = kkt.objective(ev) + step.penalty * kkt.violation(ev)
     norm = float(np.linalg.norm(r))
     length = kkt.boundary_fraction(v, ev, step.direction, settings.boundary_fraction)
+    dual = kkt.dual_fraction(v, step.direction, settings.boundary_fraction)
     while length >= settings.min_step:
-        point = kkt.restore(v + length * step.direction, settings)
+        point = kkt.restore(v + kkt.dual_step(step.direction, length, dual), settings)
         r_trial, ev_trial = kkt.residual(point)
         if ev_trial is not None:
             trial = kkt.objective(ev_trial) + step.penalty * kkt.violation(ev_trial)
@@ -528,6 +554,10 @@ def _line_search(
                 step.shift == 0.0
                 and float(np.linalg.norm(r_trial)) <= (1.0 - settings.armijo * length) * norm
             ):
+                guarded = kkt.safeguard(point, ev_trial, settings.dual_safeguard)
+                if guarded is not point and np.any(guarded != point):
+                    point = guarded
+                    r_trial, ev_trial = kkt.residual(point)
                 return point, length, r_trial, ev_trial
         length *= 0.5
     return None
