@@ -24,6 +24,7 @@ the contact normals (:func:`~wam_hybrid_control.contact.translation_complement`)
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 
 import numpy as np
@@ -134,6 +135,7 @@ class HybridLaw:
                 raise ValueError(f"gain {name} needs {size} {space} values")
         self.gains = gains
         self.torque_limit = np.asarray(torque_limit, dtype=float)
+        self._limits = self.torque_limit.tolist()
         self.integral = ForceIntegral(gains.ki, gains.integral_limit)
         self.saturated = False
 
@@ -152,8 +154,9 @@ class HybridLaw:
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """``tau`` clamped to ±``torque_limit``; sets :attr:`saturated`."""
+        # on Python floats: numpy's any() costs several µs on four values (1 kHz path)
+        self.saturated = any(map(operator.gt, map(abs, tau.tolist()), self._limits))
         limit = self.torque_limit
-        self.saturated = bool(np.any(np.abs(tau) > limit))
         return np.clip(tau, -limit, limit) if self.saturated else tau
 
 

@@ -10,6 +10,7 @@ and robot kinematics only; they filter the motion and force feedback of the cont
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 
 import numpy as np
 from scipy.linalg import lapack
@@ -169,16 +170,29 @@ def hybrid_projectors(
             if coupling(N, J @ X) <= COUPLING_TOLERANCE:  # Jᵀ N singular
                 return _general_projectors(J, N, T0, fisher)
         if fisher:
-            motion = np.eye(q) - X @ _solve_positive_definite(X.T @ X, X.T)
+            motion = _identity(q) - X @ _solve_positive_definite(X.T @ X, X.T)
             return motion, Y.T @ _solve_positive_definite(Y @ Y.T, Y)
         complement = X @ _solve(Y @ X, Y)
-        return np.eye(q) - complement, complement.T
+        return _identity(q) - complement, complement.T
     return _general_projectors(J, N, T0, fisher)
+
+
+@cache
+def _identity(q: int) -> np.ndarray:
+    """The q×q identity, made once (read-only: shared)."""
+    identity = np.eye(q)
+    identity.setflags(write=False)
+    return identity
 
 
 def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """``A⁻¹ B`` by LAPACK's LU solve (``dgesv``), without ``numpy.linalg``'s per-call cost:
-    the control cycle solves several systems of size 1 to 4."""
+    the control cycle solves several systems of size 1 to 4 (size 1: a division)."""
+    if A.shape == (1, 1):
+        pivot = float(A[0, 0])
+        if pivot == 0.0:
+            raise np.linalg.LinAlgError("singular 1×1 system")
+        return B / pivot
     _, _, x, info = lapack.dgesv(A, B)
     if info != 0:
         raise np.linalg.LinAlgError(f"singular {A.shape[0]}×{A.shape[0]} system")
