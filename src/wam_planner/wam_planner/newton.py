@@ -94,6 +94,9 @@ class NewtonSettings:
     dual_safeguard: float = 1e10  # κ: λ stays within [τ/(κ s), κ τ/s] after each step
     restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
     restoration_tolerance: float = 1e-10  # m: h C then stays far below the final tolerance
+    # ... or |C| ≤ this × ‖F‖ at the point the step starts from: far from a solution the
+    # restoration need not be exact (fewer Gauss–Newton steps), near it the bound above holds
+    restoration_relative: float = 1e-3
     boundary_tolerance: float = 1e-9
     inertia_test: bool = True  # δ until the reduced Hessian is positive definite
 
@@ -257,9 +260,8 @@ class _KKT:
         ratio = q.lam / slack
         p, m = self.p, self.m
         knot = np.zeros((q.x.shape[0], p + m, p + m))
-        knot[:, :p, :p] = yy[:, 0] + h * np.einsum(
-            "kj,kjp,kjq->kpq", ratio, ineq.gradient, ineq.gradient
-        )
+        barrier = np.swapaxes(ineq.gradient, 1, 2) @ (ratio[:, :, None] * ineq.gradient)
+        knot[:, :p, :p] = yy[:, 0] + h * barrier  # Σⱼ (λⱼ/sⱼ) ∇C′ⱼ∇C′ⱼᵀ
         knot[:, p:, :p] = h * eq.gradient
         knot[:, :p, p:] = h * np.swapaxes(eq.gradient, 1, 2)
         data = [knot.reshape(-1)]
@@ -404,8 +406,9 @@ class _KKT:
         v[self.lam_index] = np.clip(v[self.lam_index], central / kappa, kappa * central)
         return v
 
-    def restore(self, v: NDArray, settings: NewtonSettings) -> NDArray:
-        """v with each knot moved back onto Cᵢ(yₖ) = 0 by minimal-norm Gauss–Newton steps.
+    def restore(self, v: NDArray, settings: NewtonSettings, tolerance: float = 0.0) -> NDArray:
+        """v with each knot moved back onto Cᵢ(yₖ) = 0 by minimal-norm Gauss–Newton steps
+        (until |C| ≤ max(``tolerance``, ``restoration_tolerance``)).
 
         yₖ ← yₖ − Gₖᵀ(GₖGₖᵀ)⁻¹Cₖ(yₖ), Gₖ = ∂C/∂y at yₖ: a second-order correction for the
         curvature of the constraints, so that a step along their tangent is not rejected by
@@ -419,7 +422,7 @@ class _KKT:
         problem = self.disc.problem
         value, gradient = knot_first_order(problem.equalities, y)
         for _ in range(settings.restoration_iterations):
-            if float(np.max(np.abs(value))) <= settings.restoration_tolerance:
+            if float(np.max(np.abs(value))) <= max(tolerance, settings.restoration_tolerance):
                 break
             gram = np.einsum("kip,kjp->kij", gradient, gradient)
             gram += 1e-14 * np.eye(self.m) * (1.0 + np.trace(gram, axis1=1, axis2=2))[:, None, None]
@@ -546,7 +549,11 @@ def _line_search(
     length = kkt.boundary_fraction(v, ev, step.direction, settings.boundary_fraction)
     dual = kkt.dual_fraction(v, step.direction, settings.boundary_fraction)
     while length >= settings.min_step:
-        point = kkt.restore(v + kkt.dual_step(step.direction, length, dual), settings)
+        point = kkt.restore(
+            v + kkt.dual_step(step.direction, length, dual),
+            settings,
+            settings.restoration_relative * norm,
+        )
         r_trial, ev_trial = kkt.residual(point)
         if ev_trial is not None:
             trial = kkt.objective(ev_trial) + step.penalty * kkt.violation(ev_trial)

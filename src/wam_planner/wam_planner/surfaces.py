@@ -89,14 +89,14 @@ def _sphere_alignment(sphere: Sphere, o: NDArray, p: NDArray) -> Derivatives:
     r = np.linalg.norm(d, axis=1)[:, None, None]
     n = d / r[:, :, 0]
     c = np.einsum("ki,ki->k", o, n)[:, None, None]
-    eye = np.eye(3)[None]
     nn = n[:, :, None] * n[:, None, :]
-    dn = (eye - nn) / r  # ∂ν/∂p
-    h_pp = (
-        -(o[:, :, None] * n[:, None, :] + n[:, :, None] * o[:, None, :]) - c * eye + 3 * c * nn
-    ) / r**2
-    hessian = np.block([[np.zeros_like(dn), dn], [dn, h_pp]])
-    gradient = np.hstack([n, np.einsum("kij,ki->kj", dn, o)])
+    dn = (np.eye(3)[None] - nn) / r  # ∂ν/∂p
+    on = o[:, :, None] * n[:, None, :]
+    hessian = np.zeros((o.shape[0], 6, 6))
+    hessian[:, :3, 3:] = hessian[:, 3:, :3] = dn
+    hessian[:, 3:, 3:] = (3 * c * nn - on - np.swapaxes(on, 1, 2)) / r**2
+    hessian[:, 3:, 3:] -= c / r**2 * np.eye(3)
+    gradient = np.hstack([n, (o[:, None, :] @ dn)[:, 0]])
     return Derivatives(c[:, 0, 0], gradient, hessian)
 
 

@@ -19,7 +19,7 @@ from wam_planner.surfaces import Plane, Sphere, alignment
 def _compose(outer: Derivatives, first: NDArray, second: NDArray) -> Derivatives:
     """g(q) = φ(x(q)): ∇g = Xᵀ∇φ, ∇²g = Xᵀ∇²φX + Σₗ ∂φ/∂xₗ ∇²xₗ (X = ∂x/∂q)."""
     gradient = np.einsum("kl,klq->kq", outer.gradient, first)
-    hessian = np.einsum("klq,klm,kmr->kqr", first, outer.hessian, first)
+    hessian = np.swapaxes(first, 1, 2) @ outer.hessian @ first  # (a 3-operand einsum: 8× slower)
     hessian += np.einsum("kl,klqr->kqr", outer.gradient, second)
     return Derivatives(outer.value, gradient, hessian)
 
@@ -35,7 +35,8 @@ class EndEffectorSpeed:
         nq = q.shape[1]
         pd = np.einsum("kiq,kq->ki", kin.jacobian, v)  # ṗ
         dpd = np.einsum("kiqj,kj->kiq", kin.hessian, v)  # ∂ṗ/∂q
-        ddpd = np.einsum("kiqrj,kj->kiqr", kin.third, v)  # ∂²ṗ/∂q²
+        count = q.shape[0]  # ∂²ṗ/∂q²:
+        ddpd = (kin.third.reshape(count, -1, nq) @ v[:, :, None]).reshape(count, 3, nq, nq)
         w2 = 2.0 * self.weight
         gradient = np.hstack(
             [w2 * np.einsum("ki,kiq->kq", pd, dpd), w2 * np.einsum("ki,kiq->kq", pd, kin.jacobian)]
