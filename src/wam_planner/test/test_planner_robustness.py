@@ -128,3 +128,15 @@ def test_example_2_2_converges_at_large_n_to_the_ipopt_cost(partitions: int) -> 
     assert reference.status == "Solve_Succeeded"
     assert ours.cost == pytest.approx(reference.cost, rel=1e-10)
     np.testing.assert_allclose(ours.knots, reference.knots, atol=1e-7)
+
+
+def test_an_end_near_a_limit_stays_inside_it_for_all_t(planner) -> None:
+    """tilted 2: joint 1 runs along its upper limit and ends 6 mrad from it; the spline
+    through knots at the bound overshoots it by 19 mrad. The refinement's margins bound the
+    interior knots even where they exclude the goal (P2.6's ends are data): usable plan."""
+    request = random_task(planner, "tilted", 2, seed=0).request
+    assert planner.model.upper[0] - request.goal[0] < 0.01
+    plan = planner.plan(request)
+    positions = plan.samples.positions
+    assert np.all(positions >= planner.model.lower) and np.all(positions <= planner.model.upper)
+    assert np.max(positions[:, 0]) > planner.model.upper[0] - 0.05  # the bound is active

@@ -181,6 +181,7 @@ class Planner:
                 0, NormalAlignment(self.kinematics, request.surface, w.alignment)
             )
         inequalities = box_bounds(*self.bounds(request, margins))
+        ends = None if margins is None or not np.any(margins) else box_bounds(*self.bounds(request))
         return VariationalProblem(
             0.0,
             request.duration,
@@ -192,6 +193,7 @@ class Planner:
             acceleration_terms,
             equalities,
             inequalities,
+            ends,
         )
 
     def velocity_penalty(self) -> tuple[float, NDArray]:
@@ -262,17 +264,17 @@ class Planner:
         return self.model.lower + margins, self.model.upper - margins
 
     def bounds(self, request: PlanRequest, margins: NDArray | None = None):
-        """(lower, upper) on the knots of P2.6: :meth:`_limits` (widened to the endpoints
-        where ``margins`` would exclude them) and, on a surface, the start's
+        """(lower, upper) on the knots of P2.6: :meth:`_limits` and, on a surface, the start's
         piece (:mod:`wam_planner.components`), ``branch_margin`` inside it or as far as the
         nearer endpoint is (less ``limit_margin``).
 
         A continuous on-surface path cannot leave the piece, but without these bounds the
         knots of P2.6 can: its optimum may jump the elbow or the shoulder between two knots.
+        ``margins`` may exclude the start or goal (an end near a limit that the interpolant
+        overshoots): they bound the interior knots only, and P2.6 checks its ends against
+        the bounds without margins (``end_inequalities``).
         """
         lower, upper = self._limits(request.enforce_joint_limits, margins)
-        ends = np.vstack([request.start, request.goal])  # margins never exclude the ends
-        lower, upper = np.minimum(lower, ends.min(axis=0)), np.maximum(upper, ends.max(axis=0))
         if request.surface is None:
             return lower, upper
         of = self.piece(request.start, request.surface, request.enforce_joint_limits)

@@ -69,6 +69,9 @@ class VariationalProblem:
     acceleration_terms: list[LagrangianTerm] = field(default_factory=list)
     equalities: list[Constraint] = field(default_factory=list)
     inequalities: list[Constraint] = field(default_factory=list)
+    # what y₀, yₙ must satisfy instead of ``inequalities`` (None: the same), e.g. the joint
+    # limits when the knots' bounds are tightened inside them (the ends are data, not knots)
+    end_inequalities: list[Constraint] | None = None
 
     def __post_init__(self) -> None:
         self.y0, self.yn, self.xi0, self.xin = (
@@ -91,7 +94,8 @@ class VariationalProblem:
     def check_boundary(self, tolerance: float) -> None:
         """Raise :class:`ConstraintViolationError` if y₀ or yₙ violates a constraint.
 
-        Equalities must hold within ``tolerance``; inequalities must satisfy C′ ≤ 0.
+        Equalities must hold within ``tolerance``; inequalities (``end_inequalities`` if
+        given) must satisfy C′ ≤ 0.
         """
         ends = np.vstack([self.y0, self.yn])
         for i, constraint in enumerate(self.equalities):
@@ -102,7 +106,8 @@ class VariationalProblem:
                         f"{label} violates equality constraint {i} by {abs(v):.3g} "
                         f"(tolerance {tolerance:.3g})"
                     )
-        for j, constraint in enumerate(self.inequalities):
+        inequalities = self.inequalities if self.end_inequalities is None else self.end_inequalities
+        for j, constraint in enumerate(inequalities):
             value = constraint(ends).value
             for label, v in zip(("start", "goal"), value, strict=True):
                 if v > 0.0:
