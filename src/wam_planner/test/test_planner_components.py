@@ -7,16 +7,17 @@ import re
 
 import numpy as np
 import pytest
+import scipy.optimize
 
 from wam_description.model import shared_model
-from wam_planner.components import piece_limits, pole_on_surface, room
+from wam_planner.components import has_zero, piece_limits, pole_on_surface, room
 from wam_planner.examples import example_2_3
 from wam_planner.lagrangians import VelocityPenalty
 from wam_planner.newton import Solution
 from wam_planner.planner import Planner, PlanningError, PlanRequest
 from wam_planner.projection import nearest_on_surface, nearest_on_surface_batch
 from wam_planner.random_tasks import KINDS, random_task
-from wam_planner.surfaces import Plane
+from wam_planner.surfaces import Plane, Sphere
 from wam_planner.wam_costs import SurfaceConstraint
 
 
@@ -136,10 +137,65 @@ def test_a_jump_between_two_knots_is_named(planner) -> None:
                     r"t=2 s and t=2\.062 s", planner.jump(jumping))  # fmt: skip
 
 
-def test_a_task_whose_optimum_jumps_is_refused_at_interpolation(planner) -> None:
-    """sphere-far 0: start and goal at the opposite limits of joint 1 (the arm would have to
-    turn the long way round, the tip leaving the sphere): P2.6's optimum jumps."""
+def test_a_task_no_trajectory_can_do_is_refused_before_newton(planner) -> None:
+    """sphere-far 0: start and goal at the opposite limits of joint 1, the arm reaching over
+    its head (q₂ < 0); the long way round joint 1 points it away from the sphere, so no
+    trajectory exists (P2.6's knots jump: before, 3 s of Newton and a refusal at
+    interpolation). Refused at projection, with the value joint 1 cannot pass."""
     request = random_task(planner, "sphere-far", 0, seed=0).request
-    with pytest.raises(PlanningError, match="optimum jump: joint 1") as err:
+    with pytest.raises(PlanningError, match=r"joint 1 would have to pass (-?[\d.]+) rad") as err:
         planner.plan(request)
-    assert err.value.stage == "interpolation"
+    assert err.value.stage == "projection"
+    value = float(re.search(r"pass (-?[\d.]+) rad", str(err.value)).group(1))
+    # no seeded sample of that slice of the piece is near the surface
+    of = planner.piece(request.start, request.surface)
+    lower, upper = piece_limits(planner.kinematics, of, request.start[-1], planner.model.lower,
+                                planner.model.upper, 0.0)  # fmt: skip
+    q = np.random.default_rng(11).uniform(lower, upper, (20000, 4))
+    q[:, 0] = value
+    distance = SurfaceConstraint(planner.kinematics, request.surface)(q).value
+    assert np.min(distance) > 0.05
+
+
+def test_the_pole_test_finds_a_plane_that_only_grazes_the_pole(planner) -> None:
+    """A tilted plane 10 µm below the highest tip over q₂ = 0 (azimuth between the old
+    grid's columns): the pole meets it, so q₂ may change sign (the 360 × 120 grid said no)."""
+    kin, elbow = planner.kinematics, (planner.kinematics.stretched_elbow, np.pi)
+    azimuth, tilt = np.deg2rad(0.5), 1.0
+    normal = np.array(
+        [np.cos(azimuth) * np.sin(tilt), np.sin(azimuth) * np.sin(tilt), np.cos(tilt)]
+    )
+
+    def height(x):
+        return -float(kin.position(np.array([[x[0], 0.0, 0.0, x[1]]]))[0] @ normal)
+
+    highest = -min(
+        (scipy.optimize.minimize(height, [t, a], bounds=[(-np.pi, np.pi), elbow]).fun
+         for t in np.linspace(-3.0, 3.0, 7) for a in np.linspace(*elbow, 4)),
+    )  # fmt: skip
+    assert pole_on_surface(kin, Plane(normal, highest - 1e-5), elbow)
+    lower, upper = np.zeros(4), np.zeros(4)
+    lower[0], upper[0], lower[3], upper[3] = -np.pi, np.pi, *elbow
+    assert has_zero(kin, Plane(normal, highest + 1e-3), lower, upper) is False
+
+
+def test_has_zero_is_certified_both_ways(planner) -> None:
+    """Seeded spheres: a zero is claimed only where samples find both signs, none only where
+    dense samples find one sign."""
+    kin, rng = planner.kinematics, np.random.default_rng(4)
+    lower, upper = planner.model.lower, planner.model.upper
+    answers = []
+    for _ in range(16):
+        box_lower = rng.uniform(lower, upper)
+        box_upper = np.minimum(box_lower + rng.uniform(0.05, 1.0, 4), upper)
+        tip = kin.position(rng.uniform(box_lower, box_upper)[None])[0]
+        radius = rng.uniform(0.02, 0.3)  # a sphere about as far from a reachable tip
+        sphere = Sphere(tip + radius * rng.uniform(0.5, 2.0) * rng.normal(size=3) / 1.7, radius)
+        answer = has_zero(kin, sphere, box_lower, box_upper)
+        answers.append(answer)
+        values = sphere(kin.position(rng.uniform(box_lower, box_upper, (20000, 4)))).value
+        if answer is False:
+            assert np.all(values > 0.0) or np.all(values < 0.0)
+        if np.min(values) < 0.0 < np.max(values):
+            assert answer is True
+    assert answers.count(True) >= 4 and answers.count(False) >= 4

@@ -12,11 +12,25 @@ invariants of a piece are kept here:
   A2.3's on-surface tip path (step 2) meets only by chance;
 * the shoulder side: at q₂ = 0 joint 2 puts the upper arm on joint 1's axis, and the tip
   depends on q₁ + q₃ and the elbow only. Where no such configuration on the branch puts the
-  tip on the surface (tested on a grid, :func:`pole_on_surface`), q₂ keeps its sign as long
-  as the limits keep it from reaching ±π (|q₂| ≤ 2 on the WAM).
+  tip on the surface (:func:`pole_on_surface`, certified), q₂ keeps its sign as long as the
+  limits keep it from reaching ±π (|q₂| ≤ 2 on the WAM).
 
 :func:`piece_limits` turns both into joint bounds around a reference configuration, which
 P2.6 imposes as inequalities (Eq. 2.4.7) and the projection onto the surface respects.
+
+Within a piece the joint limits can still cut the on-surface set apart: a trajectory moves
+each joint continuously from its start to its goal value, so where some value c between them
+admits no on-surface configuration of the piece (:func:`unreachable_value`), no trajectory
+exists (e.g. joint 1 from one limit to the other with the arm reaching over its head: the
+long way round points the arm away from the surface).
+
+Both tests are decided by :func:`has_zero`: C(κₚ(q)) is continuous on a box of joint values,
+so it vanishes in the box iff it takes a value ≤ 0 and one ≥ 0 there (intermediate values on
+the segment between them), and on a sub-box with centre c and half-widths r it differs from
+C(c) by at most Σⱼ Lⱼ rⱼ (C is 1-Lipschitz in p for the plane and the sphere, and
+‖∂p/∂qⱼ‖ ≤ Lⱼ, :attr:`WamKinematics.axis_reach`). Bisecting the boxes that may hold the
+missing sign either finds it (a zero exists) or discards them all (none exists): both answers
+are certified; an undecided search (a surface tangent to the set) answers ``None``.
 """
 
 from __future__ import annotations
@@ -28,9 +42,7 @@ from numpy.typing import NDArray
 
 from wam_planner.kinematics import WamKinematics
 from wam_planner.surfaces import Plane, Sphere
-from wam_planner.wam_costs import SurfaceConstraint
 
-POLE_GRID = (360, 120)  # samples of q₁ + q₃ over 2π and of the elbow over its branch
 SHOULDER = 1  # index of joint 2
 POLE_ANSWERS = 256  # answers of pole_on_surface kept
 
@@ -63,28 +75,101 @@ def pole_on_surface(
     elbow: tuple[float, float],
 ) -> bool:
     """Does a configuration with q₂ = 0 and the last joint in ``elbow`` put the tip on the
-    surface? (C changes sign on a grid of q₁ + q₃ and the elbow angle, q₂ = q₃ = 0; the
-    answers are kept per model, surface and interval.)"""
+    surface? (:func:`has_zero` on q₁ ∈ [−π, π], q₂ = q₃ = 0: the tip depends on q₁ + q₃ only;
+    an undecided search answers True, which lets q₂ change sign. The answers are kept per
+    model, surface and interval.)"""
     key = (id(kinematics.model), _surface_key(surface), *elbow)
     if key not in _POLE_ANSWERS:
         if len(_POLE_ANSWERS) >= POLE_ANSWERS:
             _POLE_ANSWERS.clear()
-        _POLE_ANSWERS[key] = _pole_on_surface(kinematics, surface, elbow)
+        lower, upper = np.zeros(kinematics.nq), np.zeros(kinematics.nq)
+        lower[0], upper[0] = -np.pi, np.pi
+        lower[-1], upper[-1] = elbow
+        _POLE_ANSWERS[key] = has_zero(kinematics, surface, lower, upper) is not False
     return _POLE_ANSWERS[key]
 
 
 _POLE_ANSWERS: dict[tuple, bool] = {}
+MAX_BOXES = 1 << 15  # boxes one round of has_zero may hold
+MAX_ROUNDS = 60  # bisection rounds of has_zero
 
 
-def _pole_on_surface(kinematics, surface, elbow) -> bool:
-    turn, bend = np.meshgrid(
-        np.linspace(-np.pi, np.pi, POLE_GRID[0], endpoint=False),
-        np.linspace(elbow[0], elbow[1], POLE_GRID[1]),
-    )
-    q = np.zeros((turn.size, kinematics.nq))
-    q[:, 0], q[:, -1] = turn.ravel(), bend.ravel()
-    value = SurfaceConstraint(kinematics, surface)(q).value
-    return bool(np.min(value) <= 0.0 <= np.max(value))
+def has_zero(
+    kinematics: WamKinematics,
+    surface: Plane | Sphere,
+    lower: NDArray,
+    upper: NDArray,
+    max_boxes: int = MAX_BOXES,
+) -> bool | None:
+    """Whether C(κₚ(q)) = 0 for some q in the box [lower, upper] (equal bounds fix a joint):
+    True or False certified (module doc), ``None`` if undecided within ``max_boxes`` boxes
+    per round and :data:`MAX_ROUNDS` rounds."""
+    reach = kinematics.axis_reach
+    centre = (0.5 * (np.asarray(lower, float) + upper))[None]
+    half = (0.5 * (np.asarray(upper, float) - lower))[None]
+    negative = positive = False
+    for _ in range(MAX_ROUNDS):
+        value = surface(kinematics.position(centre)).value
+        negative |= bool(np.any(value <= 0.0))
+        positive |= bool(np.any(value >= 0.0))
+        if negative and positive:
+            return True
+        spread = half @ reach  # |C(q) − C(centre)| ≤ spread on the box
+        keep = value - spread <= 0.0 if positive else value + spread >= 0.0
+        if not np.any(keep):
+            return False
+        centre, half = centre[keep], half[keep]
+        if 2 * centre.shape[0] > max_boxes:
+            return None
+        rows, j = np.arange(centre.shape[0]), np.argmax(half * reach, axis=1)
+        half[rows, j] *= 0.5
+        step = np.zeros_like(centre)
+        step[rows, j] = half[rows, j]
+        centre, half = np.vstack([centre - step, centre + step]), np.vstack([half, half])
+    return None
+
+
+def unreachable_value(
+    kinematics: WamKinematics,
+    surface: Plane | Sphere,
+    of: Piece,
+    start: NDArray,
+    goal: NDArray,
+    lower: NDArray,
+    upper: NDArray,
+    candidates: int = 8,
+    samples: int = 128,
+) -> tuple[int, float] | None:
+    """(j, c): a value c strictly between start[j] and goal[j] at which no configuration of
+    piece ``of`` within [lower, upper] puts the tip on the surface (certified by
+    :func:`has_zero`), or ``None`` if none was found among ``candidates`` values per joint.
+
+    Seeded samples of each candidate's slice that take both signs show it is reached (most
+    candidates of a feasible task); the others are decided by :func:`has_zero`, those whose
+    samples stay farthest from the surface first.
+    """
+    lower, upper = piece_limits(kinematics, of, float(start[-1]), lower, upper, 0.0)
+    rng = np.random.default_rng(0)
+    unit = rng.random((samples, kinematics.nq))
+    for j in range(kinematics.nq):
+        a, b = sorted((float(start[j]), float(goal[j])))
+        if b - a <= 1e-9:
+            continue
+        values = np.linspace(a, b, candidates + 2)[1:-1]
+        q = lower + unit * (upper - lower)
+        q = np.repeat(q[None], values.size, axis=0)
+        q[:, :, j] = values[:, None]
+        c = surface(kinematics.position(q.reshape(-1, kinematics.nq))).value
+        c = c.reshape(values.size, samples)
+        one_sign = (np.min(c, axis=1) > 0.0) | (np.max(c, axis=1) < 0.0)
+        for k in np.argsort(-np.min(np.abs(c), axis=1)):
+            if not one_sign[k]:
+                continue
+            box_lower, box_upper = lower.copy(), upper.copy()
+            box_lower[j] = box_upper[j] = values[k]
+            if has_zero(kinematics, surface, box_lower, box_upper) is False:
+                return j, float(values[k])
+    return None
 
 
 def piece(

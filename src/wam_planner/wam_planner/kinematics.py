@@ -89,6 +89,14 @@ class WamKinematics:
         self._recent: OrderedDict[tuple[bytes, bool], TipKinematics] = OrderedDict()
 
     @functools.cached_property
+    def axis_reach(self) -> NDArray:
+        """Lⱼ ≥ max_q ‖∂p/∂qⱼ‖ per joint: ‖wⱼ × (p − aⱼ)‖ ≤ ‖p − aⱼ‖, at most the lengths of
+        the offsets beyond joint j and the tip's (triangle inequality), for every q."""
+        lengths = np.linalg.norm(self._offsets, axis=1)
+        tip = float(np.linalg.norm(self._tip[1]))
+        return np.array([lengths[j + 1 :].sum() + tip for j in range(self.nq)])
+
+    @functools.cached_property
     def stretched_elbow(self) -> float:
         """The last joint's angle q* at which the tip is farthest from the shoulder.
 

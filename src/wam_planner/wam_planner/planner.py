@@ -9,7 +9,10 @@ pass the usability checks of :mod:`wam_planner.usability`; every failure raises
 
 On a surface, P2.6's knots are kept in the start's piece of the on-surface configurations
 (elbow branch and shoulder side, :mod:`wam_planner.components`) by bounds on two joints, and
-a goal outside that piece is refused before Newton (no continuous trajectory reaches it);
+a goal outside that piece is refused before Newton (no continuous trajectory reaches it), as
+is a goal that a joint can reach only through values where no on-surface configuration of
+the piece lies within the joint limits (certified,
+:func:`~wam_planner.components.unreachable_value`);
 the knots' speeds are held near ``penalty_speed`` × the velocity limits by the
 :class:`~wam_planner.lagrangians.VelocityPenalty` in L₁. Both only act where the optimum
 would otherwise jump between two knots (Example 2.3 reaches neither).
@@ -48,7 +51,7 @@ from numpy.typing import NDArray
 from scipy.interpolate import interp1d
 
 from wam_description.model import WamModel
-from wam_planner.components import Piece, piece, piece_limits, room
+from wam_planner.components import Piece, piece, piece_limits, room, unreachable_value
 from wam_planner.constraints import box_bounds
 from wam_planner.interpolation import Interpolant, InterpolationError, Samples
 from wam_planner.kinematics import WamKinematics
@@ -243,6 +246,7 @@ class Planner:
             return
         of = self.piece(request.start, request.surface, request.enforce_joint_limits)
         if room(self.kinematics, of, request.goal) > 0.0:
+            self._check_reachable(request, of)
             return
         stretched = self.kinematics.stretched_elbow
         raise PlanningError(
@@ -254,6 +258,27 @@ class Planner:
             f"(q{self.model.nq}={stretched:.4g} rad)"
             + (" or q2 across 0 (the tip cannot be on it there)" if of.side else "")
             + "; choose the goal in the start's piece",
+        )
+
+    def _check_reachable(self, request: PlanRequest, of: Piece) -> None:
+        """Refuse a surface task for which some joint must pass a value where no on-surface
+        configuration of the piece lies within the joint limits (certified,
+        :func:`wam_planner.components.unreachable_value`): P2.6's knots would jump there."""
+        lower, upper = self._limits(request.enforce_joint_limits)
+        found = unreachable_value(
+            self.kinematics, request.surface, of, request.start, request.goal, lower, upper
+        )
+        if found is None:
+            return
+        j, value = found
+        raise PlanningError(
+            "projection",
+            f"no trajectory on the surface joins the start and the goal: joint {j + 1} would "
+            f"have to pass {value:.4g} rad (from {request.start[j]:.4g} to "
+            f"{request.goal[j]:.4g} rad), where no configuration within the joint limits "
+            "and in the start's piece of the on-surface configurations puts the tip on the "
+            "surface (certified by interval bounds); choose a goal the arm can reach "
+            "without that joint crossing there",
         )
 
     def _limits(self, enforce: bool, margins: NDArray | None = None):
