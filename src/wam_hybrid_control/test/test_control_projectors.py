@@ -73,6 +73,24 @@ def assert_close(a, b, tol=TOL):
     assert np.abs(np.asarray(a) - np.asarray(b)).max() <= tol * scale
 
 
+# --- model terms -------------------------------------------------------------------------
+@PROPERTY
+@given(seed=seeds)
+def test_model_terms_are_pinocchios_frame_quantities(seed):
+    """ModelTerms takes the tip's WORLD Jacobian from the joints' (data.J) on the serial
+    chain: the same as Pinocchio's frame Jacobian, as are the other terms."""
+    for wam, q, v, terms, _, _ in contact_cases(seed):
+        data = wam.model.createData()
+        pin.computeAllTerms(wam.model, data, q, v)
+        frame = terms.frame_id
+        assert np.array_equal(terms.J, pin.getFrameJacobian(wam.model, data, frame, pin.WORLD))
+        lwa = pin.getFrameJacobian(wam.model, data, frame, pin.LOCAL_WORLD_ALIGNED)
+        assert np.array_equal(terms.J_point, lwa)
+        upper = np.triu(pin.crba(wam.model, wam.model.createData(), q))
+        assert_close(terms.H, upper + np.triu(upper, 1).T)
+        assert_close(terms.C, pin.nonLinearEffects(wam.model, wam.model.createData(), q, v))
+
+
 # --- contact geometry --------------------------------------------------------------------
 def test_point_contact_basis_is_the_unit_normal_force_at_the_point():
     p, n = np.array([0.3, -0.2, 0.1]), np.array([0.0, 0.6, 0.8])

@@ -47,6 +47,10 @@ class ModelTerms:
         self.position = np.zeros(3)  # origin of the Jacobian's frame (the tip), base frame
         self.points = np.zeros((len(points), 3))
         self._upper = np.triu_indices(nq, 1)
+        # A frame's WORLD Jacobian is the joints' (data.J, from computeAllTerms) when every
+        # joint supports it (the WAM's serial chain, the tip on its last link)
+        parent = self.model.frames[self.frame_id].parentJoint
+        self._world_is_joints = len(self.model.supports[parent]) == self.model.njoints
 
     def update(self, q: np.ndarray, v: np.ndarray, time_variation: bool = False) -> None:
         model, data = self.model, self.data
@@ -55,7 +59,10 @@ class ModelTerms:
         H[:] = data.M
         H.T[self._upper] = H[self._upper]  # CRBA fills the upper triangle
         self.C[:] = data.nle
-        self.J[:] = pin.getFrameJacobian(model, data, self.frame_id, WORLD)
+        if self._world_is_joints:
+            self.J[:] = data.J
+        else:
+            self.J[:] = pin.getFrameJacobian(model, data, self.frame_id, WORLD)
         self.J_point[:] = pin.getFrameJacobian(model, data, self.frame_id, LOCAL_WORLD_ALIGNED)
         self.position[:] = pin.updateFramePlacement(model, data, self.frame_id).translation
         for i, fid in enumerate(self.point_ids):
