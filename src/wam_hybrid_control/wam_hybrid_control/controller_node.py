@@ -46,6 +46,7 @@ parameters.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, NamedTuple
 
@@ -282,9 +283,10 @@ class ControllerNode(Node):
             if msg.header.frame_id not in ("", names.BASE_FRAME):
                 raise InputError(f"frame_id {msg.header.frame_id!r} is not {names.BASE_FRAME!r}")
             f, m = msg.wrench.force, msg.wrench.torque
-            wrench = np.array([f.x, f.y, f.z, m.x, m.y, m.z])
-            if not np.all(np.isfinite(wrench)):
+            values = [f.x, f.y, f.z, m.x, m.y, m.z]
+            if not all(map(math.isfinite, values)):  # on floats: numpy's all() costs µs
                 raise InputError("non-finite wrench")
+            wrench = np.array(values)
         except InputError as err:
             self.reject("contact_wrench", err)
             return

@@ -376,13 +376,13 @@ class HybridController:
         tau = self.law.torque(q, v, ref, measured, dt)
         self.reference, self.reference_active = ref, True
         self.reference_in_contact = self.goal.contacts is not None
-        if not np.all(np.isfinite(tau)):
+        if not all(map(math.isfinite, tau.tolist())):  # on floats: numpy's all() costs µs
             return self._abort(q, v, dt, "non-finite torque", elapsed)
         self.statistics.saturated += int(self.law.saturated)
         position_error = ref.q - q
         force_error = 0.0
         if self.goal.contacts is not None:
-            force_error = float(np.linalg.norm(measured[:3] - ref.wrench[:3]))
+            force_error = math.hypot(*(measured[:3] - ref.wrench[:3]).tolist())
         self.statistics.add(position_error, force_error)
         outcome = Outcome("running", "", position_error, force_error, elapsed)
         if elapsed >= self.goal.duration - 0.5 * dt:  # the last sample's cycle
@@ -403,7 +403,7 @@ class HybridController:
         normals = self.goal.contacts.normals  # per contact: normal components of the forces
         desired, measured = normals @ ref.wrench[:3], normals @ wrench[:3]
         lost = (desired > s.contact_loss_force) & (measured < s.contact_loss_force)
-        if np.any(lost):
+        if lost.any():
             measured = float(measured[lost].min())
             self._low_force_cycles += 1
             if self._low_force_cycles >= s.contact_loss_cycles:
@@ -421,7 +421,7 @@ class HybridController:
         those a step uses."""
         if self.goal is None or self.goal.contacts is None:
             return ""
-        force, limit = float(np.linalg.norm(wrench[:3])), self.settings.max_force
+        force, limit = math.hypot(*wrench[:3].tolist()), self.settings.max_force
         return f"contact force {force:.3g} N beyond max_force {limit} N" if force > limit else ""
 
     def _abort(self, q, v, dt, reason: str, elapsed: float) -> tuple[np.ndarray, Outcome]:
