@@ -34,12 +34,18 @@ weights, n = 64, 1 kHz samples). Per task:
   interpolated on the surface by A2.3 (no change of self-motion branch between two knots),
   the first condition of a usable plan.
 
+A task the planner refuses as infeasible (:class:`~wam_planner.planner.InfeasibleTaskError`:
+a joint would have to pass a value where no on-surface configuration of the start's piece
+lies within the joint limits, certified by interval bounds) is counted separately, with the
+reason; IPOPT still "solves" its discrete problem, with knots that jump.
+
 Printed: one line per task, then the rates (usable, IPOPT solved, IPOPT solutions A2.3 can
-interpolate, usable among the tasks IPOPT solves, among those it solves without a jump and
-among those it solves with interpolable knots), the median solve-time ratio ours/IPOPT on
-the tasks both solve, the median relative cost difference and the median plan time. A
-success=true reply that fails the checks is counted as "unsafe" (must be 0). Not a test:
-timings depend on the machine.
+interpolate), the certified-infeasible count, the usable rate among the tasks IPOPT solves,
+among those not certified infeasible, among those it solves without a jump and among those
+it solves with interpolable knots, the median solve-time ratio ours/IPOPT on the tasks both
+solve, the median relative cost difference and the median plan time. A success=true reply
+that fails the checks is counted as "unsafe" (must be 0). Not a test: timings depend on the
+machine.
 """
 
 from __future__ import annotations
@@ -58,7 +64,7 @@ from wam_planner.examples import example_2_3
 from wam_planner.interpolation import Interpolant, InterpolationError
 from wam_planner.ipopt_reference import solve_with_ipopt
 from wam_planner.newton import NewtonSettings, Solution, partition_schedule, solve
-from wam_planner.planner import Planner, PlanningError
+from wam_planner.planner import InfeasibleTaskError, Planner, PlanningError
 from wam_planner.projection import ProjectionError
 from wam_planner.random_tasks import random_tasks
 from wam_planner.usability import Expected, UnusablePlanError, check
@@ -251,7 +257,10 @@ def robustness(per_kind: int, seed: int) -> None:
         except PlanningError as err:
             total = time.perf_counter() - started
             usable, unsafe, stage = False, False, err.stage
+            if isinstance(err, InfeasibleTaskError):
+                stage = f"{err.stage} (infeasible, certified: {str(err).split(': ', 2)[2][:60]}…)"
             solve_time, iterations, cost = planner.solve_seconds, 0, np.nan
+        infeasible = not usable and stage.startswith("projection (infeasible")
         reference = ipopt(planner, request)
         solved = reference is not None and reference.status == "Solve_Succeeded"
         smooth = solved and interpolable(planner, request, reference.knots)
@@ -260,8 +269,9 @@ def robustness(per_kind: int, seed: int) -> None:
         ref_it = reference.iterations if reference is not None else 0
         difference = abs(cost - reference.cost) / abs(reference.cost) if solved else np.nan
         rows.append(
-            (usable, unsafe, solved, smooth, solve_time, ref_time, difference, total, steady)
-        )
+            (usable, unsafe, solved, smooth, solve_time, ref_time, difference, total, steady,
+             infeasible)
+        )  # fmt: skip
         print(
             f"{task.kind + ' ' + str(task.index):>16} {'usable' if usable else 'failed':>8} "
             f"{iterations:4d} {solve_time:8.3f} {total:7.3f} {'solved' if solved else 'failed':>7} "
@@ -270,15 +280,19 @@ def robustness(per_kind: int, seed: int) -> None:
             f"{stage}",
             flush=True,
         )
-    usable, unsafe, solved, smooth, ours_t, ref_t, diff, plan_t, steady = (
+    usable, unsafe, solved, smooth, ours_t, ref_t, diff, plan_t, steady, infeasible = (
         np.array(c) for c in zip(*rows, strict=True)
     )
     both = usable & solved
     print(f"\ntasks {len(rows)}: usable {usable.mean():.1%}, unsafe successes {int(unsafe.sum())}, "
           f"IPOPT solved {solved.mean():.1%}, with knots A2.3 interpolates "
           f"{smooth.mean():.1%}")  # fmt: skip
+    print(f"certified infeasible (refused before Newton: a joint would have to pass a value "
+          f"where the tip cannot be on the surface): {int(infeasible.sum())}, of which IPOPT's "
+          f"knots jump on {int((infeasible & solved & ~steady).sum())}")  # fmt: skip
     for name, among in (
         ("solves", solved),
+        ("solves, not certified infeasible", solved & ~infeasible),
         ("solves without a jump between knots", steady),
         ("solves with interpolable knots", smooth),
     ):

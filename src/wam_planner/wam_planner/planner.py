@@ -94,6 +94,11 @@ class PlanningError(RuntimeError):
         self.stage, self.residual = stage, float(residual)
 
 
+class InfeasibleTaskError(PlanningError):
+    """No trajectory exists (certified, stage "projection"): a joint would have to pass a
+    value where no on-surface configuration of the start's piece lies within the limits."""
+
+
 @dataclass(frozen=True)
 class Weights:
     """Weights of Eq. 2.5.8: cos(π − θ), α ‖ṗ‖², β ‖q̇‖², γ ‖q̈‖²."""
@@ -271,7 +276,7 @@ class Planner:
         if found is None:
             return
         j, value = found
-        raise PlanningError(
+        raise InfeasibleTaskError(
             "projection",
             f"no trajectory on the surface joins the start and the goal: joint {j + 1} would "
             f"have to pass {value:.4g} rad (from {request.start[j]:.4g} to "
