@@ -29,6 +29,10 @@ Attempts (the thesis leaves the initial guess open), in turn until Newton conver
    straight on a plane) lifted to joint space on the start's branch, relative to the
    straight joint line (:func:`wam_planner.lifting.continuation`).
 
+The first converged solution whose knots do not jump is interpolated; where A2.3 fails on
+it, the next attempt's solution is tried (:meth:`Planner.solutions`, solved only then), and
+where A2.3 fails on all of them, A2.2 continues from the first with n doubled.
+
 When none converges, the planner continues on the problem data from the first curve solved
 at the final n: it solves with the alignment weight of Eq. 2.5.9 scaled down and the
 joint-space weights β, γ scaled up (``continuation``: (0.1, 100), (0.3, 10), i.e. a better
@@ -435,20 +439,33 @@ class Planner:
             )
 
     def solve(self, request: PlanRequest, margins: NDArray | None = None) -> Solution:
-        """Newton's method on P2.6 from each initial curve, then by continuation.
+        """Newton's method on P2.6 from each initial curve, then by continuation: the first
+        solution of :meth:`solutions`.
 
         Raises :class:`ConvergenceError` (with the best residual) when all fail. The time it
         takes is added to ``solve_seconds``.
         """
+        return self._timed_next(self.solutions(request, margins))
+
+    def _timed_next(self, solutions) -> Solution:
+        """The next of ``solutions``, its time added to ``solve_seconds``."""
         started = time.perf_counter()
         try:
-            return self._solve(request, margins)
+            return next(solutions)
         finally:
             self.solve_seconds += time.perf_counter() - started
 
-    def _solve(self, request: PlanRequest, margins: NDArray | None) -> Solution:
+    def solutions(self, request: PlanRequest, margins: NDArray | None = None):
+        """The converged solutions of P2.6 whose knots do not jump (:meth:`jump`), lazily, in
+        the order of the attempts (module doc), then from continuation in the weights on the
+        first curve that failed; last, if there was none, one whose knots jump.
+
+        Each next solution costs its Newton solves only when asked for (A2.3 failing on the
+        previous one). Raises :class:`ConvergenceError` (with the best residual) if none
+        converged.
+        """
         problem = self.problem(request, margins)
-        errors, best, curves, jumping = [], np.inf, [], None
+        errors, best, curves, jumping, found = [], np.inf, [], None, False
         for name, settings, guess in self._attempts(request, problem, margins):
             try:
                 solution = solve(problem, request.partitions, settings, guess)
@@ -460,18 +477,24 @@ class Planner:
                 continue
             jump = self.jump(solution)
             if jump is None:
-                return solution
+                found = True
+                yield solution
+                continue
             errors.append(f"{name}: {jump}")
             jumping = jumping or solution
         for settings, guess in curves[:1]:
             try:
-                return self._continuation(request, settings, guess, margins)
+                solution = self._continuation(request, settings, guess, margins)
             except (ConvergenceError, InfeasibleGuessError) as err:
                 best = min(best, getattr(err, "residual", np.inf))
                 errors.append(f"continuation in the weights: {err}")
+            else:
+                found = True
+                yield solution
         if jumping is not None:
-            return jumping
-        raise ConvergenceError("; ".join(errors) or "no initial curve", best)
+            yield jumping
+        elif not found:
+            raise ConvergenceError("; ".join(errors) or "no initial curve", best)
 
     def jump(self, solution: Solution) -> str | None:
         """Where two consecutive knots of ``solution`` are farther apart than ``jump_factor``
@@ -522,13 +545,7 @@ class Planner:
         self.check_pieces(request)
         margins = np.zeros(self.model.nq)
         for _ in range(self.settings.limit_refinement_rounds + 1):
-            try:
-                solution = self.solve(request, margins)
-            except ConvergenceError as err:
-                raise PlanningError("newton", str(err), err.residual) from None
-            except (ConstraintViolationError, ProjectionError) as err:
-                raise PlanningError("projection", str(err)) from None
-            request, solution, interpolant, samples = self._interpolate(request, solution, margins)
+            request, solution, interpolant, samples = self._interpolated(request, margins)
             excess = np.max(
                 np.maximum(
                     self.model.lower - samples.positions, samples.positions - self.model.upper
@@ -545,10 +562,46 @@ class Planner:
         self._check(request, plan.samples)
         return plan
 
-    def _interpolate(self, request: PlanRequest, solution: Solution, margins: NDArray):
-        """A2.3 samples; where they fail, A2.2 continues: n doubled, warm-started (§2.4:
-        A2.3 assumes enough knots). Returns the request, solution, interpolant, samples."""
-        for refinement in range(self.settings.interpolation_refinements + 1):
+    def _interpolated(self, request: PlanRequest, margins: NDArray):
+        """A2.3 on the first of :meth:`solutions` it interpolates at the request's n; if it
+        interpolates none, on the first one with n doubled (:meth:`_interpolate`). Returns the
+        request, solution, interpolant, samples."""
+        candidates = self.solutions(request, margins)
+        failures: list[tuple[Solution, PlanningError]] = []
+        while True:
+            try:
+                solution = self._timed_next(candidates)
+            except StopIteration:
+                break
+            except ConvergenceError as err:
+                raise PlanningError("newton", str(err), err.residual) from None
+            except (ConstraintViolationError, ProjectionError) as err:
+                raise PlanningError("projection", str(err)) from None
+            try:
+                return self._interpolate(request, solution, margins, 0)
+            except PlanningError as err:
+                if err.stage != "interpolation":
+                    raise
+                failures.append((solution, err))
+        solution, error = failures[0]
+        refinements = self.settings.interpolation_refinements
+        if (
+            self.jump(solution) is not None
+            or not refinements
+            or 2 * request.partitions > self.settings.max_partitions
+        ):
+            raise error
+        return self._interpolate(request, solution, margins, refinements)
+
+    def _interpolate(
+        self, request: PlanRequest, solution: Solution, margins: NDArray, refinements: int
+    ):
+        """A2.3 samples of ``solution``, or (``refinements`` > 0) of A2.2 continued from it:
+        n doubled, warm-started, up to ``refinements`` times (§2.4: A2.3 assumes enough
+        knots). Returns the request, solution, interpolant, samples."""
+        if refinements:
+            request, solution = self._refined(request, solution, margins)
+        for refinement in range(max(1, refinements)):
             jump = self.jump(solution)
             if jump is not None:
                 raise PlanningError("interpolation", jump, solution.residual)
@@ -565,18 +618,22 @@ class Planner:
                 samples = interpolant.sample(self._times(request, request.duration))
                 return request, solution, interpolant, samples
             except InterpolationError as err:
-                last = refinement == self.settings.interpolation_refinements
-                if last or 2 * request.partitions > self.settings.max_partitions:
+                if (
+                    refinement + 1 >= refinements
+                    or 2 * request.partitions > self.settings.max_partitions
+                ):
                     raise PlanningError(
                         "interpolation", f"{err} (n={request.partitions})", solution.residual
                     ) from None
-            request = self._warm(
-                replace(request, partitions=2 * request.partitions), solution, margins
-            )
-            try:
-                solution = self.solve(request, margins)
-            except ConvergenceError as err:
-                raise PlanningError("newton", str(err), err.residual) from None
+            request, solution = self._refined(request, solution, margins)
+
+    def _refined(self, request: PlanRequest, solution: Solution, margins: NDArray):
+        """The request with n doubled and its solution warm-started from ``solution``."""
+        request = self._warm(replace(request, partitions=2 * request.partitions), solution, margins)
+        try:
+            return request, self.solve(request, margins)
+        except ConvergenceError as err:
+            raise PlanningError("newton", str(err), err.residual) from None
 
     def _warm(self, request: PlanRequest, solution: Solution, margins: NDArray) -> PlanRequest:
         """The request warm-started from ``solution``'s knots moved inside the tighter limits."""
