@@ -320,10 +320,12 @@ class Planner:
         """Straight joint-space knots, each moved to the nearest on-surface configuration in
         the start's piece (:meth:`bounds`).
 
-        All at once (:func:`~wam_planner.projection.nearest_on_surface_batch`); a knot whose
-        nearest point that does not find inside the limits and the piece is projected by
-        :meth:`project`, and where that fails from the knot itself, from the previous knot's
-        projection (continuation along the line).
+        All at once (:func:`~wam_planner.projection.nearest_on_surface_batch`), as
+        :meth:`project` does one: the nearest point inside the limits, and where that is not
+        ``branch_margin`` inside the piece, the nearest one within the piece's bounds. A knot
+        whose point that does not find is projected by :meth:`project`, and where that fails
+        from the knot itself, from the previous knot's projection (continuation along the
+        line).
         """
         line = linear_guess(problem)
         if surface is None:
@@ -333,10 +335,17 @@ class Planner:
         margin = self.settings.limit_margin
         lower, upper = self.model.lower + margin, self.model.upper - margin
         inside = self.settings.branch_margin + margin
+        near = float(problem.y0[-1])
+        piece_lower, piece_upper = piece_limits(self.kinematics, of, near, lower, upper, inside)
 
         def guess(t: NDArray) -> NDArray:
             knots, found = nearest_on_surface_batch(constraint, line(t), lower, upper)
             found &= np.array([room(self.kinematics, of, q) >= inside for q in knots])
+            if not np.all(found) and np.all(piece_lower < piece_upper):
+                rest = line(t)[~found]
+                within, ok = nearest_on_surface_batch(constraint, rest, piece_lower, piece_upper)
+                knots[np.flatnonzero(~found)[ok]] = within[ok]
+                found[np.flatnonzero(~found)[ok]] = True
             previous = problem.y0
             for k, q in enumerate(line(t)):
                 if not found[k]:

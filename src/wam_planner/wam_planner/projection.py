@@ -67,7 +67,7 @@ def nearest_on_surface_batch(
     Newton's method on the optimality conditions of min ½‖x − q‖² s.t. C(x) = 0,
     x − q + λ ∇C(x) = 0 on the free coordinates and C(x) = 0, from x = q, λ = 0 (its first
     step is the minimal-norm Gauss–Newton step onto C = 0), for the whole batch; a coordinate
-    that ends outside its bound is fixed at it and the row solved again (an active set, one
+    that ends outside its bound is fixed at it and that row solved again (an active set, one
     round per coordinate at most). Returns x and a mask of the rows that converged (|C| and
     the stationarity residual ≤ ``tolerance``) to a local minimum (:func:`_local_minimum`,
     bound multipliers of the right sign) no farther than twice the first step from where it
@@ -77,13 +77,18 @@ def nearest_on_surface_batch(
     lower = np.full(p, -np.inf) if lower is None else lower
     upper = np.full(p, np.inf) if upper is None else upper
     fixed, start = np.zeros((count, p), bool), np.array(q, dtype=float)
-    for _ in range(p + 1):
-        x, lam, done, reach = _kkt_newton(constraint, q, start, fixed, tolerance)
+    x, lam, done, reach = _kkt_newton(constraint, q, start, fixed, tolerance)
+    for _ in range(p):
         outside = (x < lower) | (x > upper)
-        if not np.any(outside):
+        again = np.any(outside, axis=1)  # only these rows are solved again
+        if not np.any(again):
             break
         fixed |= outside
-        start = np.clip(x, lower, upper)
+        start[again] = np.clip(x[again], lower, upper)
+        x[again], lam[again], done[again], reach[again] = _kkt_newton(
+            constraint, q[again], start[again], fixed[again], tolerance
+        )
+    outside = (x < lower) | (x > upper)
     gradient = x - q + lam[:, None] * constraint(x).gradient
     wrong_sign = fixed & (((x <= lower) & (gradient < 0.0)) | ((x >= upper) & (gradient > 0.0)))
     done &= ~np.any(outside | wrong_sign, axis=1)
