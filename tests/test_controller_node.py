@@ -25,7 +25,7 @@ from wam_hybrid_control.hybrid_law import PointContacts
 from wam_hybrid_control.lockstep import contact_wrench
 from wam_hybrid_control.references import ConstrainedReference
 from wam_interfaces.action import ExecuteHybridTrajectory
-from wam_interfaces.msg import ContactModel, JointTorqueCommand
+from wam_interfaces.msg import ContactModel, HybridReference, JointTorqueCommand
 from wam_sim.scenarios import Q_PLANE, UP, plane_under_tip
 from wam_sim.simulator import Simulator, SimulatorConfig
 
@@ -213,12 +213,26 @@ def send(plant, goal, feedback=None, paused=True):
     return handle, handle.get_result_async()
 
 
-def test_goal_executed_with_statistics_matching_the_ground_truth(plane_plant):
+def test_goal_executed_with_statistics_matching_the_ground_truth(plane_plant, ros_node):
     plant = plane_plant
+    # the cycles whose commands tracked the goal, as the controller reports them (on a loaded
+    # machine a state can reach the controller before the goal's execute callback has run)
+    reported: dict[int, bool] = {}
+    ros_node.create_subscription(
+        HybridReference,
+        names.HYBRID_REFERENCE_TOPIC,
+        lambda msg: reported.__setitem__(msg.cycle, msg.active),
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+    )
+    for _ in range(200):  # hold until the controller publishes its reference to us
+        if reported:
+            break
+        plant.cycle()
+    assert reported and not any(reported.values())
     feedback = []
-    goal = plane_goal(plant, seconds=0.6)
+    start = plant.sim.time  # the goal's time 0 on the plant's path
+    goal = plane_goal(plant, seconds=0.6, t0=start)
     _, result_future = send(plant, goal, lambda msg: feedback.append(msg.feedback))
-    first = len(plant.truth)
     plant.run_until(result_future, 1000)
     response = result_future.result()
     result = response.result
@@ -227,12 +241,16 @@ def test_goal_executed_with_statistics_matching_the_ground_truth(plane_plant):
     assert result.executed_cycles == 601  # t = 0 … 0.6 s
     assert result.missed_control_cycles == 0
     assert len(feedback) >= 20
-    truth = plant.truth[first : first + result.executed_cycles]
+    first = min(c for c, active in reported.items() if active)  # the goal's first cycle
+    truth = [c for c in plant.truth if first <= c.cycle < first + result.executed_cycles]
+    assert all(reported.get(c.cycle, True) for c in truth)  # (the last may still be on its way)
     lost = [c.cycle for c in truth if c.contact_forces[0] <= 0.0]
     assert not lost, f"contact lost at cycles {lost[:10]} (goal from cycle {truth[0].cycle})"
     # the action's statistics agree with the simulator's ground truth
-    t0 = truth[0].time
-    errors = np.array([reference(plant.path, c.time, 0.0).q - c.positions for c in truth])
+    t0 = truth[0].time  # the controller samples the goal at the time since its first state
+    errors = np.array(
+        [reference(plant.path, start + c.time - t0, 0.0).q - c.positions for c in truth]
+    )
     assert result.rms_position_error == pytest.approx(np.sqrt(np.mean(errors**2)), rel=1e-6)
     assert result.max_position_error == pytest.approx(np.abs(errors).max(), rel=1e-6)
     assert result.max_position_error < 3e-3  # rad (from the hold's start)
