@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from wam_description import names
 from wam_description.model import WamModel
 
-RECENT_RESULTS = 4  # evaluations WamKinematics keeps
+RECENT_RESULTS = 6  # evaluations WamKinematics keeps (first-order ones included)
 
 
 class TipKinematics(NamedTuple):
@@ -38,8 +38,8 @@ class TipKinematics(NamedTuple):
     hessian: NDArray
     third: NDArray | None  # only when asked for (the end-effector speed term needs it)
     axis: NDArray
-    axis_jacobian: NDArray
-    axis_hessian: NDArray
+    axis_jacobian: NDArray | None  # only when asked for (the alignment term needs them)
+    axis_hessian: NDArray | None
 
 
 def _turned(axes: NDArray, vectors: NDArray) -> NDArray:
@@ -86,7 +86,7 @@ class WamKinematics:
         chain, self._tip = _serial_chain(model.model, model.frame_id(frame))
         self._rotations = np.array([rotation for rotation, _ in chain])
         self._offsets = np.array([offset for _, offset in chain])
-        self._recent: OrderedDict[tuple[bytes, bool], TipKinematics] = OrderedDict()
+        self._recent: OrderedDict[tuple, TipKinematics | tuple] = OrderedDict()
 
     @functools.cached_property
     def axis_reach(self) -> NDArray:
@@ -130,7 +130,21 @@ class WamKinematics:
         return self.first_order(q)[0]
 
     def first_order(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """p (N, 3), ∂p (N, 3, q), joint axes w (N, q, 3) and o (N, 3)."""
+        """p (N, 3), ∂p (N, 3, q), joint axes w (N, q, 3) and o (N, 3).
+
+        The last few results are kept (read-only), as by :meth:`evaluate`: Newton's
+        restoration ends at the knots where the cost terms are evaluated next.
+        """
+        q = np.ascontiguousarray(q, dtype=float)
+        key = (q.tobytes() + np.asarray(q.shape).tobytes(), "first")
+        if key not in self._recent:
+            result = self._first_order(q)
+            for part in result:
+                part.flags.writeable = False
+            self._keep(key, result)
+        return self._recent[key]
+
+    def _first_order(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         count, joints = q.shape[0], len(self._offsets)
         cos, sin = np.cos(q[:, :joints]), np.sin(q[:, :joints])
         turn = np.zeros((count, joints, 3, 3))  # Rz(qⱼ)
@@ -149,26 +163,32 @@ class WamKinematics:
         jac = _turned(axes, p[:, None, :] - origins)
         return p, jac, axes, rotation @ tip_rotation[:, 2]
 
-    def evaluate(self, q: NDArray, third_order: bool = False) -> TipKinematics:
-        """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``.
+    def evaluate(self, q: NDArray, third_order: bool = False, axis: bool = True) -> TipKinematics:
+        """Derivatives for a batch of configurations (N, q); ∂³p only if ``third_order``, the
+        axis o's derivatives only if ``axis`` (else ``None``).
 
         The last few results are kept (read-only): Newton's line search evaluates the
         constraints and the cost terms at the same knots more than once.
         """
         q = np.ascontiguousarray(q, dtype=float)
-        key = (q.tobytes() + np.asarray(q.shape).tobytes(), third_order)
+        key = (q.tobytes() + np.asarray(q.shape).tobytes(), third_order, axis)
         if key in self._recent:
             return self._recent[key]
         p, jac, axes, o = self.first_order(q)
         hessian = _raise_order(axes, jac, 2)
         third = _raise_order(axes, hessian, 3) if third_order else None
-        o_jac = _turned(axes, o[:, None, :])
-        o_hess = _raise_order(axes, o_jac, 2)
+        o_jac = o_hess = None
+        if axis:
+            o_jac = _turned(axes, o[:, None, :])
+            o_hess = _raise_order(axes, o_jac, 2)
         result = TipKinematics(p, jac, hessian, third, o, o_jac, o_hess)
+        self._keep(key, result)
+        return result
+
+    def _keep(self, key: tuple, result) -> None:
         self._recent[key] = result
         if len(self._recent) > RECENT_RESULTS:
             self._recent.popitem(last=False)
-        return result
 
 
 def _rz(angles: NDArray) -> NDArray:

@@ -90,7 +90,8 @@ class NewtonSettings:
     shift_increase: float = 10.0
     curvature: float = 1e-10  # κ of the curvature test, relative to the same
     penalty_margin: float = 1.5  # ρ ≥ margin × max |μ| in the ℓ₁ merit
-    boundary_fraction: float = 0.99  # of a slack or λ one step may use up
+    # of a slack or λ one step may use up: max(this, 1 − τ) (Wächter & Biegler 2006, Eq. 8)
+    boundary_fraction: float = 0.99
     dual_safeguard: float = 1e10  # κ: λ stays within [τ/(κ s), κ τ/s] after each step
     restoration_iterations: int = 5  # Gauss–Newton steps back onto Cᵢ = 0 per trial point
     restoration_tolerance: float = 1e-10  # m: h C then stays far below the final tolerance
@@ -406,6 +407,16 @@ class _KKT:
         v[self.lam_index] = np.clip(v[self.lam_index], central / kappa, kappa * central)
         return v
 
+    def _equalities(self, y: NDArray) -> tuple[NDArray, NDArray]:
+        """Cᵢ and ∇Cᵢ at the interior knots y, evaluated on all knots y₀ … yₙ as
+        :meth:`Discretization.evaluate` does (so that the kinematics of the restored knots
+        are the cost terms' next, kept by :class:`WamKinematics`)."""
+        problem = self.disc.problem
+        value, gradient = knot_first_order(
+            problem.equalities, np.vstack([problem.y0, y, problem.yn])
+        )
+        return value[1:-1], gradient[1:-1]
+
     def restore(self, v: NDArray, settings: NewtonSettings, tolerance: float = 0.0) -> NDArray:
         """v with each knot moved back onto Cᵢ(yₖ) = 0 by minimal-norm Gauss–Newton steps
         (until |C| ≤ max(``tolerance``, ``restoration_tolerance``)).
@@ -420,7 +431,7 @@ class _KKT:
         q = self.split(v)
         y = q.x
         problem = self.disc.problem
-        value, gradient = knot_first_order(problem.equalities, y)
+        value, gradient = self._equalities(y)
         for _ in range(settings.restoration_iterations):
             if float(np.max(np.abs(value))) <= max(tolerance, settings.restoration_tolerance):
                 break
@@ -430,7 +441,7 @@ class _KKT:
                 "kip,ki->kp", gradient, np.linalg.solve(gram, value[..., None])[..., 0]
             )
             candidate = y - correction
-            trial_value, trial_gradient = knot_first_order(problem.equalities, candidate)
+            trial_value, trial_gradient = self._equalities(candidate)
             better = np.max(np.abs(trial_value), 1) < np.max(np.abs(value), axis=1)
             better &= np.all(knot_first_order(problem.inequalities, candidate)[0] < 0.0, 1)
             if not np.any(better):
@@ -546,8 +557,9 @@ def _line_search(
     """
     merit = kkt.objective(ev) + step.penalty * kkt.violation(ev)
     norm = float(np.linalg.norm(r))
-    length = kkt.boundary_fraction(v, ev, step.direction, settings.boundary_fraction)
-    dual = kkt.dual_fraction(v, step.direction, settings.boundary_fraction)
+    fraction = max(settings.boundary_fraction, 1.0 - kkt.barrier)  # IPOPT's τ_j
+    length = kkt.boundary_fraction(v, ev, step.direction, fraction)
+    dual = kkt.dual_fraction(v, step.direction, fraction)
     while length >= settings.min_step:
         point = kkt.restore(
             v + kkt.dual_step(step.direction, length, dual),

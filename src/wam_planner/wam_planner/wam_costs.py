@@ -31,7 +31,7 @@ class EndEffectorSpeed:
         self.kinematics, self.weight = kinematics, float(weight)
 
     def __call__(self, t: NDArray, q: NDArray, v: NDArray) -> Derivatives:
-        kin = self.kinematics.evaluate(q, third_order=True)
+        kin = self.kinematics.evaluate(q, third_order=True, axis=False)
         nq = q.shape[1]
         pd = np.einsum("kiq,kq->ki", kin.jacobian, v)  # ṗ
         dpd = np.einsum("kiqj,kj->kiq", kin.hessian, v)  # ∂ṗ/∂q
