@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -25,19 +27,29 @@ class CoordinateBound:
 def stacked_bounds(bounds: list[CoordinateBound], y: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """Values (N, m), gradients (N, m, p) and Hessians (zero) of m bounds at once.
 
-    The gradients and Hessians do not depend on y: they are read-only broadcast views.
+    The gradients and Hessians do not depend on y: they are read-only broadcast views (of
+    arrays built once per set of bounds).
     """
-    (count, p), m = y.shape, len(bounds)
-    index = np.array([b.index for b in bounds])
-    sign = np.array([b.sign for b in bounds])
-    value = sign * (y[:, index] - np.array([b.bound for b in bounds]))
-    gradient = np.zeros((m, p))
-    gradient[np.arange(m), index] = sign
-    return (
-        value,
-        np.broadcast_to(gradient, (count, m, p)),
-        np.broadcast_to(np.zeros((m, p, p)), (count, m, p, p)),
+    count, p = y.shape
+    index, sign, bound, gradient, hessian = _stacked(
+        tuple((b.index, b.sign, b.bound) for b in bounds), p
     )
+    return (
+        sign * (y[:, index] - bound),
+        np.broadcast_to(gradient, (count, *gradient.shape)),
+        np.broadcast_to(hessian, (count, *hessian.shape)),
+    )
+
+
+@functools.lru_cache(maxsize=64)
+def _stacked(bounds: tuple[tuple[int, float, float], ...], p: int):
+    """Index, sign, bound (m,), gradients (m, p) and Hessians (m, p, p) of the bounds."""
+    index = np.array([b[0] for b in bounds], dtype=int)
+    sign = np.array([b[1] for b in bounds])
+    bound = np.array([b[2] for b in bounds])
+    gradient = np.zeros((len(bounds), p))
+    gradient[np.arange(len(bounds)), index] = sign
+    return index, sign, bound, gradient, np.zeros((len(bounds), p, p))
 
 
 def box_bounds(lower: ArrayLike, upper: ArrayLike) -> list[Constraint]:

@@ -277,7 +277,9 @@ class _KKT:
     def _reduced(self, diagonal: NDArray, yy: NDArray, eq_gradient: NDArray) -> NDArray:
         """Zₖᵀ W_{k,k+d} Z_{k+d} for d = 0, 1, 2, (n−1, 3, r, r) with r = p − m."""
         count, p, m = diagonal.shape[0], self.p, self.m
-        if m:
+        if m == 1:
+            null = _householder_null(eq_gradient[:, 0])  # (k, p, p − 1)
+        elif m:
             null = np.swapaxes(np.linalg.svd(eq_gradient)[2][:, m:, :], 1, 2)  # (k, p, r)
         else:
             null = np.broadcast_to(np.eye(p), (count, p, p))
@@ -450,6 +452,18 @@ class _KKT:
             value = np.where(better[:, None], trial_value, value)
             gradient = np.where(better[:, None, None], trial_gradient, gradient)
         return self.join(Iterate(y, q.mu, q.lam))
+
+
+def _householder_null(g: NDArray) -> NDArray:
+    """Orthonormal bases (k, p, p − 1) of the planes ⊥ gₖ (rows of g): the last p − 1
+    columns of the Householder reflection that maps gₖ onto ± its norm × e₁ (an SVD per row
+    costs 8× more)."""
+    p = g.shape[1]
+    norm = np.linalg.norm(g, axis=1)
+    v = g / np.where(norm > 0.0, norm, 1.0)[:, None]
+    v[:, 0] += np.where(v[:, 0] >= 0.0, 1.0, -1.0)
+    scale = 2.0 / np.einsum("kp,kp->k", v, v)
+    return np.eye(p)[None, :, 1:] - scale[:, None, None] * v[:, :, None] * v[:, None, 1:]
 
 
 def _fraction(room: NDArray, decrease: NDArray, fraction: float) -> float:
