@@ -18,6 +18,8 @@ actually written (clamped and quantized): ``τ = mt2jt · K_t · g · V(code)``.
 
 from __future__ import annotations
 
+import operator
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -53,6 +55,7 @@ class MotorOutput:
         self.transmission = transmission
         self.gain = float(amplifier_gain)
         self.peak_current = peak_currents(transmission)
+        self._peaks = self.peak_current.tolist()
         cable = current_limit_fraction * transmission.current_limit
         self.current_limit = np.minimum(cable, DAC_FULL_SCALE * self.gain)
         self._cable_binds = cable <= DAC_FULL_SCALE * self.gain
@@ -77,9 +80,9 @@ class MotorOutput:
         beyond the motors' peak torque)."""
         tau = finite_vector("effort", torques, self.size)
         currents = self.transmission.currents_for(tau)
-        beyond = np.flatnonzero(np.abs(currents) > self.peak_current)
-        if beyond.size:
-            m = beyond[0]
+        # on Python floats first: numpy's flatnonzero costs µs on four values (1 kHz path)
+        if any(map(operator.gt, map(abs, currents.tolist()), self._peaks)):
+            m = int(np.flatnonzero(np.abs(currents) > self.peak_current)[0])
             raise InputError(
                 f"effort {tau.tolist()} N·m needs {currents[m]:.3g} A on motor M{m + 1}, beyond "
                 f"its peak {self.peak_current[m]:.3g} A"

@@ -359,8 +359,9 @@ class StgDriverNode(Node):
                 f"{msg.counts_per_revolution} counts/rev, expected {t.counter_bits} and "
                 f"{t.counts_per_revolution}"
             )
-        if min(msg.counts) < 0 or max(msg.counts) >= 1 << t.counter_bits:
-            raise InputError(f"encoder counts {list(msg.counts)} outside the counter range")
+        counts = np.asarray(msg.counts).tolist()  # Python ints: min/max on numpy cost µs
+        if min(counts) < 0 or max(counts) >= 1 << t.counter_bits:
+            raise InputError(f"encoder counts {counts} outside the counter range")
 
     def on_tick(self) -> None:
         """Hardware backend: one cycle per control period."""
