@@ -84,8 +84,9 @@ class ForceCompensator:
 
     def sensor_placement(self, q: NDArray) -> pin.SE3:
         """Pose of the sensor frame in the base frame (``E`` and ``p``)."""
-        pin.framesForwardKinematics(self.model.model, self.data, q)
-        return self.data.oMf[self.frame_id]
+        model = self.model.model
+        pin.forwardKinematics(model, self.data, q)  # the one frame: half of all frames' cost
+        return pin.updateFramePlacement(model, self.data, self.frame_id)
 
     def gravity_in_sensor(self, q: NDArray) -> NDArray:
         """``g_s = Eᵀ g`` at joint angles ``q``."""
