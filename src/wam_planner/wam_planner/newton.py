@@ -87,7 +87,7 @@ class NewtonSettings:
     min_step: float = 1e-10
     min_shift: float = 1e-8  # first δ > 0, relative to the largest y diagonal entry
     max_shift: float = 1e4  # largest δ tried, relative to the same
-    shift_increase: float = 10.0
+    shift_increase: float = 4.0  # (10 took 2.5x the Newton steps on the hardest random tasks)
     curvature: float = 1e-10  # κ of the curvature test, relative to the same
     penalty_margin: float = 1.5  # ρ ≥ margin × max |μ| in the ℓ₁ merit
     # of a slack or λ one step may use up: max(this, 1 − τ) (Wächter & Biegler 2006, Eq. 8)
