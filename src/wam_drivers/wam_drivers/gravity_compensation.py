@@ -32,6 +32,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from wam_description import names
+from wam_description.geometry import cross
 from wam_description.model import WamModel
 from wam_description.rejections import InputError
 from wam_description.validation import finite_vector
@@ -65,10 +66,8 @@ class PayloadCalibration:
 
 def gravity_wrench(gravity_sensor: NDArray, mass: float, mass_com: NDArray) -> NDArray:
     """Eq. C.3.1: the payload's weight ``[m g_s; (m CoM) × g_s]`` in sensor axes (arrays)."""
-    (cx, cy, cz), (gx, gy, gz) = mass_com.tolist(), gravity_sensor.tolist()  # × written out:
-    return np.array(  # np.cross costs ~35 us on 3-vectors, this ~2 us (1 kHz path)
-        [mass * gx, mass * gy, mass * gz, cy * gz - cz * gy, cz * gx - cx * gz, cx * gy - cy * gx]
-    )
+    g = gravity_sensor.tolist()
+    return np.array([mass * g[0], mass * g[1], mass * g[2], *cross(mass_com.tolist(), g)])
 
 
 class ForceCompensator:

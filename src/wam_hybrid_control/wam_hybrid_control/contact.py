@@ -33,25 +33,34 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from wam_description.geometry import cross, cross_rows
+
 #: relative singular-value threshold of the rank detections (Eq. 4.2.8)
 RANK_TOLERANCE = 1e-9
 #: smallest normalised coupling of ``Nᵀ T′`` for which the reachable complement is used
 COUPLING_TOLERANCE = 1e-6
 
 
+def _floats(vector: np.ndarray) -> list[float]:
+    return np.asarray(vector, dtype=float).tolist()
+
+
 def force_at_point(force: np.ndarray, point: np.ndarray) -> np.ndarray:
     """The wrench ``[f; p × f]`` of a pure force ``f`` acting through ``p``."""
-    return np.concatenate([force, np.cross(point, force)])
+    f = _floats(force)
+    return np.array([*f, *cross(_floats(point), f)])
 
 
 def wrench_about_origin(force: np.ndarray, torque: np.ndarray, point: np.ndarray) -> np.ndarray:
     """A wrench given as force and moment about ``point`` (base axes), moved to the origin."""
-    return np.concatenate([force, torque + np.cross(point, force)])
+    f = _floats(force)
+    return np.array([*f, *np.add(torque, cross(_floats(point), f))])
 
 
 def wrench_about_point(wrench: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Force and moment about ``point`` of a wrench given at the origin (inverse of the above)."""
-    return wrench[:3].copy(), wrench[3:] - np.cross(point, wrench[:3])
+    force = wrench[:3].copy()
+    return force, wrench[3:] - cross(_floats(point), force.tolist())
 
 
 def point_contact_basis(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
@@ -69,17 +78,8 @@ def point_contact_basis(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
 def fill_moments(N: np.ndarray, points: np.ndarray) -> None:
     """Overwrite the moment rows of ``N`` (normals in its first three rows) with ``pᵢ × nᵢ``
     for new contact ``points``: the per-cycle update of Eq. 4.2.6."""
-    normals = N[:3].T.tolist()
-    for i, ((px, py, pz), (nx, ny, nz)) in enumerate(zip(points.tolist(), normals, strict=True)):
-        N[3:, i] = (py * nz - pz * ny, pz * nx - px * nz, px * ny - py * nx)  # p × n
-
-
-def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Row-wise ``aᵢ × bᵢ`` of two m×3 arrays (``numpy.cross`` costs more per call)."""
-    return a[:, _NEXT] * b[:, _PREVIOUS] - a[:, _PREVIOUS] * b[:, _NEXT]
-
-
-_NEXT, _PREVIOUS = [1, 2, 0], [2, 0, 1]
+    for i, (p, n) in enumerate(zip(points.tolist(), N[:3].T.tolist(), strict=True)):
+        N[3:, i] = cross(p, n)
 
 
 def translation_complement(normals: np.ndarray) -> np.ndarray:

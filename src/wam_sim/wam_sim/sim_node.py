@@ -81,6 +81,7 @@ from tf2_msgs.msg import TFMessage
 
 from wam_description import intra_process, loop_messages, names
 from wam_description.fixed_layout import subscribe
+from wam_description.geometry import cross
 from wam_description.node_support import (
     LATCHED,
     LOOP_PUBLISHED,
@@ -507,14 +508,14 @@ class SimNode(Node):
             self.tf_pub.publish(TFMessage(transforms=[transform_message(t, stamp) for t in moving]))
 
     def publish_contact_wrenches(self, truth: CycleTruth, stamp: Time) -> None:
-        forces = truth.contact_forces[:, None] * truth.contact_normals
-        torques = np.cross(truth.contact_points, forces)
-        for i in range(len(truth.contact_forces)):
+        forces = (truth.contact_forces[:, None] * truth.contact_normals).tolist()
+        points = truth.contact_points.tolist()
+        for i, force in enumerate(forces):
             msg = self.contact_msgs[i]
             msg.header.stamp = stamp
             w = msg.wrench
-            w.force.x, w.force.y, w.force.z = forces[i].tolist()
-            w.torque.x, w.torque.y, w.torque.z = torques[i].tolist()
+            w.force.x, w.force.y, w.force.z = force
+            w.torque.x, w.torque.y, w.torque.z = cross(points[i], force)
             self.contact_pubs[i].publish(msg)
 
     def publish_impulses(self, truth: CycleTruth, impact: Impact) -> None:
