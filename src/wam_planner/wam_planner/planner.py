@@ -272,8 +272,11 @@ class Planner:
     def _check_reachable(self, request: PlanRequest, of: Piece) -> None:
         """Refuse a surface task for which some joint must pass a value where no on-surface
         configuration of the piece lies within the joint limits (certified,
-        :func:`wam_planner.components.unreachable_value`): P2.6's knots would jump there."""
-        lower, upper = self._limits(request.enforce_joint_limits)
+        :func:`wam_planner.components.unreachable_value`): P2.6's knots would jump there.
+        Without joint limits a joint may turn the other way round: nothing is refused."""
+        if not request.enforce_joint_limits:
+            return
+        lower, upper = self._limits(True)
         found = unreachable_value(
             self.kinematics, request.surface, of, request.start, request.goal, lower, upper
         )
