@@ -93,13 +93,14 @@ def direction_path(times: NDArray, directions: NDArray) -> Path:
 
 
 def _gap(kinematics, q, p, q_ref, nu):
-    kin = kinematics.evaluate(q)
-    residual = np.hstack([kin.position - p, np.einsum("kq,kq->k", nu, q - q_ref)[:, None]])
-    return kin, residual
+    """(J, F) at q: the corrector needs the first-order kinematics only."""
+    position, jacobian, _, _ = kinematics.first_order(q)
+    residual = np.hstack([position - p, np.einsum("kq,kq->k", nu, q - q_ref)[:, None]])
+    return jacobian, residual
 
 
-def _matrix(kin, nu: NDArray) -> NDArray:
-    return np.concatenate([kin.jacobian, nu[:, None, :]], axis=1)
+def _matrix(jacobian: NDArray, nu: NDArray) -> NDArray:
+    return np.concatenate([jacobian, nu[:, None, :]], axis=1)
 
 
 def _solve(m: NDArray, rhs: NDArray, batch: bool = False) -> NDArray:
@@ -133,10 +134,10 @@ def newton_correct(
 ) -> tuple[NDArray, bool]:
     """Damped Newton on F(q) = 0 for a batch; returns (q, all converged)."""
     for _ in range(settings.max_iterations + 1):
-        kin, residual = _gap(kinematics, q, p, q_ref, nu)
+        jacobian, residual = _gap(kinematics, q, p, q_ref, nu)
         if np.max(np.abs(residual)) <= settings.tolerance:
             return q, True
-        g = _matrix(kin, nu)
+        g = _matrix(jacobian, nu)
         sigma = np.linalg.svd(g, compute_uv=False)[:, -1]
         damping = np.maximum(0.0, settings.singular_value**2 - sigma**2)
         gt = np.swapaxes(g, 1, 2)
@@ -155,7 +156,7 @@ def derivatives(
 ) -> tuple[NDArray, NDArray]:
     """(q̇, q̈) of the lifted path by the implicit-function theorem on F."""
     kin = kinematics.evaluate(q)
-    g = _matrix(kin, direction[0])
+    g = _matrix(kin.jacobian, direction[0])
     _, pd, pdd = target
     q_ref, qd_ref, qdd_ref = reference
     nu, nud, nudd = direction
