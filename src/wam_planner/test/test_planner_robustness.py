@@ -9,7 +9,7 @@ import pytest
 
 from wam_description.model import shared_model
 from wam_planner.examples import example_2_2, example_2_3
-from wam_planner.interpolation import Interpolant
+from wam_planner.interpolation import Interpolant, InterpolationError
 from wam_planner.planner import STAGES, Planner, PlanningError
 from wam_planner.random_tasks import random_task
 from wam_planner.usability import Expected, UnusablePlanError, check
@@ -92,7 +92,7 @@ def test_a2_3_passes_through_the_knots_with_consistent_derivatives(planner) -> N
 
 # a seeded random subset of the benchmark's tasks (see random_tasks), fast ones; table 1
 # has samples near the end whose Hermite prediction is poor (lifted again by continuation)
-SUBSET = [("sphere-across", 0), ("table", 1), ("table", 2)]
+SUBSET = [("sphere-across", 0), ("table", 1), ("table", 2), ("wall", 2), ("limits", 2)]
 
 
 @pytest.mark.parametrize(("kind", "index"), SUBSET)
@@ -140,3 +140,18 @@ def test_an_end_near_a_limit_stays_inside_it_for_all_t(planner) -> None:
     positions = plan.samples.positions
     assert np.all(positions >= planner.model.lower) and np.all(positions <= planner.model.upper)
     assert np.max(positions[:, 0]) > planner.model.upper[0] - 0.05  # the bound is active
+
+
+def test_where_a2_3_fails_on_one_optimum_the_next_attempt_is_interpolated(planner) -> None:
+    """table 0: the A2.2 optimum sweeps the arm through q₂ = 0 between two knots and A2.3
+    stalls there; the straight line's optimum at the final n is usable."""
+    request = random_task(planner, "table", 0, seed=0).request
+    first = planner.solve(request)
+    with pytest.raises(InterpolationError):
+        Interpolant(planner.kinematics, request.surface, first.times, first.knots,
+                    request.start_velocity, request.goal_velocity).sample(
+                        np.linspace(0.0, request.duration, 4001))  # fmt: skip
+    plan = planner.plan(request)
+    assert plan.solution.cost > first.cost  # another (local) optimum
+    positions = plan.samples.positions
+    assert np.all(positions >= planner.model.lower) and np.all(positions <= planner.model.upper)

@@ -42,7 +42,10 @@ knots, ending with the requested weights.
 Joint limits for all t (Eq. 2.5.5): P2.6 bounds the knots only. Where a sample of the A2.3
 trajectory leaves a limit, the bound of that joint is tightened by the excess (plus
 ``limit_refinement_margin``) and P2.6 is solved again from the previous knots, up to
-``limit_refinement_rounds`` times.
+``limit_refinement_rounds`` times. The tightened bounds hold for the interior knots even
+where they exclude the start or goal (an end near a limit, approached along it: the cubic
+through knots at the bound overshoots it); the ends are checked against the joint limits.
+The final check (:mod:`wam_planner.usability`) refuses any sample outside them.
 """
 
 from __future__ import annotations
