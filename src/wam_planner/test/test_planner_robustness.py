@@ -155,3 +155,15 @@ def test_where_a2_3_fails_on_one_optimum_the_next_attempt_is_interpolated(planne
     assert plan.solution.cost > first.cost  # another (local) optimum
     positions = plan.samples.positions
     assert np.all(positions >= planner.model.lower) and np.all(positions <= planner.model.upper)
+
+
+def test_the_limit_refinement_follows_the_overshoot(planner) -> None:
+    """seed-1 table 0: the cubic through knots at joint 3's bound overshoots it; the
+    overshoot moves with the bound only in part (its excess fell by a third a round and
+    0.36 mrad were left after the three rounds). With the bound tightened by the excess
+    over the measured response, the plan stays inside the limits."""
+    request = random_task(planner, "table", 0, seed=1).request
+    plan = planner.plan(request)
+    positions = plan.samples.positions
+    assert np.all(positions >= planner.model.lower) and np.all(positions <= planner.model.upper)
+    assert np.max(positions[:, 2]) > planner.model.upper[2] - 0.06  # near the bound

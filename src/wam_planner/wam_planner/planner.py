@@ -559,6 +559,7 @@ class Planner:
         self.solve_seconds = 0.0
         self.check_pieces(request)
         margins = np.zeros(self.model.nq)
+        previous = None  # (margins, excess) of the round before
         for _ in range(self.settings.limit_refinement_rounds + 1):
             request, solution, interpolant, samples = self._interpolated(request, margins)
             excess = np.max(
@@ -569,13 +570,29 @@ class Planner:
             )
             if not request.enforce_joint_limits or np.all(excess + margins <= margins):
                 break
+            step = excess / self._limit_response(margins, excess, previous)
+            previous = margins, excess
             margins = np.where(
-                excess > 0.0, margins + excess + self.settings.limit_refinement_margin, margins
+                excess > 0.0, margins + step + self.settings.limit_refinement_margin, margins
             )
             request = self._warm(request, solution, margins)
         plan = self._time_scaled(request, solution, interpolant, samples, self.solve_seconds)
         self._check(request, plan.samples)
         return plan
+
+    @staticmethod
+    def _limit_response(margins: NDArray, excess: NDArray, previous) -> NDArray:
+        """κ per joint: how much a sample's excess fell per radian the bound was tightened
+        in the round before (secant, within [0.1, 1]; 1 in the first round). The cubic's
+        overshoot past knots at a bound moves with the bound only in part (κ ≈ 0.6 for
+        seed-1 table 0, whose excess fell by a third a round with the margin grown by the
+        excess alone)."""
+        if previous is None:
+            return np.ones_like(margins)
+        grown = margins - previous[0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            response = np.where(grown > 0.0, (previous[1] - excess) / grown, 1.0)
+        return np.clip(np.nan_to_num(response, nan=1.0), 0.1, 1.0)
 
     def _interpolated(self, request: PlanRequest, margins: NDArray):
         """A2.3 on the first of :meth:`solutions` it interpolates at the request's n; if it
