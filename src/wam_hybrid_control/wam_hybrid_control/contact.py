@@ -117,9 +117,8 @@ def coupling(N: np.ndarray, T_prime: np.ndarray) -> float:
         n, t = N[:, 0], T_prime[:, 0]
         return abs(float(n @ t)) / math.sqrt(float(n @ n) * float(t @ t))
     if N.shape[1] == 2:  # closed-form singular values of the 2×2 (the dual contact)
-        (n11, _), (_, n22) = (N.T @ N).tolist()
-        (t11, _), (_, t22) = (T_prime.T @ T_prime).tolist()
-        (a, b), (c, d) = (N.T @ T_prime).tolist()
+        both = np.concatenate((N, T_prime), axis=1)  # one Gram matrix holds every product
+        (n11, _, a, b), (_, n22, c, d), (_, _, t11, _), (_, _, _, t22) = (both.T @ both).tolist()
         a, b = a / math.sqrt(n11 * t11), b / math.sqrt(n11 * t22)
         c, d = c / math.sqrt(n22 * t11), d / math.sqrt(n22 * t22)
         frobenius, determinant = a * a + b * b + c * c + d * d, a * d - b * c
