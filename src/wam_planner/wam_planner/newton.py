@@ -380,7 +380,7 @@ class _KKT:
         """h Σₖ Σᵢ |Cᵢ(yₖ)|, the ℓ₁ constraint violation of the merit."""
         return self.disc.h * float(np.sum(np.abs(ev.equalities.value)))
 
-    def boundary_fraction(self, v: NDArray, ev: Evaluation, d: NDArray, fraction: float) -> float:
+    def boundary_fraction(self, ev: Evaluation, d: NDArray, fraction: float) -> float:
         """Largest length ≤ 1 that uses up at most ``fraction`` of every linearised slack s."""
         if not self.mi:
             return 1.0
@@ -572,7 +572,7 @@ def _line_search(
     merit = kkt.objective(ev) + step.penalty * kkt.violation(ev)
     norm = float(np.linalg.norm(r))
     fraction = max(settings.boundary_fraction, 1.0 - kkt.barrier)  # IPOPT's τ_j
-    length = kkt.boundary_fraction(v, ev, step.direction, fraction)
+    length = kkt.boundary_fraction(ev, step.direction, fraction)
     dual = kkt.dual_fraction(v, step.direction, fraction)
     while length >= settings.min_step:
         point = kkt.restore(
