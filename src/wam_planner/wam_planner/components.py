@@ -149,15 +149,13 @@ def unreachable_value(
     samples stay farthest from the surface first.
     """
     lower, upper = piece_limits(kinematics, of, float(start[-1]), lower, upper, 0.0)
-    rng = np.random.default_rng(0)
-    unit = rng.random((samples, kinematics.nq))
+    box = lower + np.random.default_rng(0).random((samples, kinematics.nq)) * (upper - lower)
     for j in range(kinematics.nq):
         a, b = sorted((float(start[j]), float(goal[j])))
         if b - a <= 1e-9:
             continue
         values = np.linspace(a, b, candidates + 2)[1:-1]
-        q = lower + unit * (upper - lower)
-        q = np.repeat(q[None], values.size, axis=0)
+        q = np.repeat(box[None], values.size, axis=0)
         q[:, :, j] = values[:, None]
         c = surface(kinematics.position(q.reshape(-1, kinematics.nq))).value
         c = c.reshape(values.size, samples)
