@@ -46,7 +46,6 @@ parameters.
 
 from __future__ import annotations
 
-import math
 import time
 from typing import Any, NamedTuple
 
@@ -74,7 +73,7 @@ from wam_description.node_support import (
 from wam_description.parameters import LiveParameters, Spec
 from wam_description.reference import payload_names
 from wam_description.rejections import InputError, RejectionCounter
-from wam_description.validation import joint_vector
+from wam_description.validation import finite_vector, joint_vector
 from wam_hybrid_control.execution import (
     LAWS,
     ControllerSettings,
@@ -283,10 +282,7 @@ class ControllerNode(Node):
             if msg.header.frame_id not in ("", names.BASE_FRAME):
                 raise InputError(f"frame_id {msg.header.frame_id!r} is not {names.BASE_FRAME!r}")
             f, m = msg.wrench.force, msg.wrench.torque
-            values = [f.x, f.y, f.z, m.x, m.y, m.z]
-            if not all(map(math.isfinite, values)):  # on floats: numpy's all() costs µs
-                raise InputError("non-finite wrench")
-            wrench = np.array(values)
+            wrench = finite_vector("contact_wrench.wrench", [f.x, f.y, f.z, m.x, m.y, m.z])
         except InputError as err:
             self.reject("contact_wrench", err)
             return
