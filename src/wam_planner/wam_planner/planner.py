@@ -345,15 +345,17 @@ class Planner:
         piece_lower, piece_upper = piece_limits(self.kinematics, of, near, lower, upper, inside)
 
         def guess(t: NDArray) -> NDArray:
-            knots, found = nearest_on_surface_batch(constraint, line(t), lower, upper)
+            straight = line(t)
+            knots, found = nearest_on_surface_batch(constraint, straight, lower, upper)
             found &= np.array([room(self.kinematics, of, q) >= inside for q in knots])
             if not np.all(found) and np.all(piece_lower < piece_upper):
-                rest = line(t)[~found]
-                within, ok = nearest_on_surface_batch(constraint, rest, piece_lower, piece_upper)
-                knots[np.flatnonzero(~found)[ok]] = within[ok]
-                found[np.flatnonzero(~found)[ok]] = True
+                missing = np.flatnonzero(~found)
+                within, ok = nearest_on_surface_batch(
+                    constraint, straight[missing], piece_lower, piece_upper
+                )
+                knots[missing[ok]], found[missing[ok]] = within[ok], True
             previous = problem.y0
-            for k, q in enumerate(line(t)):
+            for k, q in enumerate(straight):
                 if not found[k]:
                     try:
                         knots[k] = self.project(q, surface, of=of)
