@@ -53,8 +53,9 @@ def force_at_point(force: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 def wrench_about_origin(force: np.ndarray, torque: np.ndarray, point: np.ndarray) -> np.ndarray:
     """A wrench given as force and moment about ``point`` (base axes), moved to the origin."""
-    f = _floats(force)
-    return np.array([*f, *np.add(torque, cross(_floats(point), f))])
+    wrench = force_at_point(force, point)
+    wrench[3:] += torque
+    return wrench
 
 
 def wrench_about_point(wrench: np.ndarray, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

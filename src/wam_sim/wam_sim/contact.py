@@ -24,6 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from wam_description import names
+from wam_description.geometry import cross_rows
 from wam_description.reference import payloads
 from wam_description.rejections import InputError
 
@@ -287,5 +288,5 @@ class ContactKinematics:
     def wrench(self, forces: np.ndarray, centres: np.ndarray) -> pin.Force:
         """``Σᵢ λᵢ Nᵢ`` with ``Nᵢ = [nᵢ; cᵢ × nᵢ]`` (Eq. 4.2.6): the contact forces ``λ`` acting
         through the centres ``c``, as one wrench ``[f; τ]`` at the base origin, base axes."""
-        rows = np.hstack([self.normals, np.cross(np.reshape(centres, (-1, 3)), self.normals)])
+        rows = np.hstack([self.normals, cross_rows(np.reshape(centres, (-1, 3)), self.normals)])
         return pin.Force(np.asarray(forces).dot(rows))

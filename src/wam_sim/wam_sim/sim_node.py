@@ -457,14 +457,18 @@ class SimNode(Node):
         self.tf_static_pub.publish(TFMessage(transforms=fixed))
 
     # --- time and messages --------------------------------------------------------------
-    def stamp(self, cycle: int) -> Time:
-        ns = cycle * self.period_ns
-        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+    def stamp_parts(self, cycle: int, offset_ns: int = 0) -> tuple[int, int]:
+        """``(sec, nanosec)`` of t_k = k T (plus ``offset_ns``)."""
+        return divmod(cycle * self.period_ns + offset_ns, 1_000_000_000)
+
+    def stamp(self, cycle: int, offset_ns: int = 0) -> Time:
+        sec, nanosec = self.stamp_parts(cycle, offset_ns)
+        return Time(sec=sec, nanosec=nanosec)
 
     def publish_sensors(self) -> None:
         """/clock, encoder counts and the raw JR3 wrench of the current cycle."""
         sim = self.sim
-        sec, nanosec = divmod(sim.cycle * self.period_ns, 1_000_000_000)
+        sec, nanosec = self.stamp_parts(sim.cycle)
         if self.clock_pub.readers:  # nodes with use_sim_time
             clock = self.clock_out
             clock["clock.sec"][()], clock["clock.nanosec"][()] = sec, nanosec
@@ -481,7 +485,7 @@ class SimNode(Node):
     def publish_truth(self, truth: CycleTruth) -> None:
         """The integrated cycle's ground truth, on the topics someone subscribes to (no
         message is built for a topic nobody reads: the loop's CPU goes to the loop)."""
-        sec, nanosec = divmod(truth.cycle * self.period_ns, 1_000_000_000)
+        sec, nanosec = self.stamp_parts(truth.cycle)
         if self.state_pub.readers:
             state = self.state_out
             state.stamp(sec, nanosec)
@@ -520,8 +524,7 @@ class SimNode(Node):
 
     def publish_impulses(self, truth: CycleTruth, impact: Impact) -> None:
         """The impulses of one impact, per contact that took one, stamped at its instant."""
-        ns = truth.cycle * self.period_ns + round(impact.time * 1e9)
-        stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+        stamp = self.stamp(truth.cycle, round(impact.time * 1e9))
         centres = np.array(
             [self.sim.wam.frame_position(impact.positions, f) for f in self.sim.environment.frames]
         )
