@@ -248,7 +248,7 @@ class KinematicKalman:
             if self.converged_gain is None:
                 self._full_step(positions)
             else:
-                self._steady_step(positions)
+                self._gain_step(positions, self._transition, self._steady_gain)
         x = self._states
         return x[:, 0].copy(), x[:, 1].copy()
 
@@ -296,7 +296,7 @@ class KinematicKalman:
 
     def _gain_step(self, positions: NDArray, transition: NDArray, gain: NDArray) -> None:
         """Per channel ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)`` with ``transition = Fᵀ`` and the
-        gains' per-channel columns."""
+        gains' per-channel columns (the converged gain's: the steady step)."""
         x = self._states
         x[:] = x @ transition
         x += (positions - x[:, 0])[:, None] * gain
@@ -327,12 +327,6 @@ class KinematicKalman:
         """Each channel's column of a stacked block-diagonal gain (``channels × order``)."""
         blocks = gain.reshape(self.channels, self.order, self.channels)
         return np.einsum("cjc->cj", blocks).copy()
-
-    def _steady_step(self, positions: NDArray) -> None:
-        """With the converged gain, per channel: ``x⁻ = F x``, ``x = x⁻ + k (y − x⁻₀)``."""
-        x = self._states
-        x[:] = x @ self._transition
-        x += (positions - x[:, 0])[:, None] * self._steady_gain
 
     def _full_step(self, positions: NDArray) -> None:
         """filterpy's predict and update; the gain is frozen once the posterior covariance
@@ -373,7 +367,7 @@ class KinematicKalman:
         return True
 
     def _freeze(self, gain: NDArray) -> None:
-        """Go on with the converged ``gain`` (:meth:`_steady_step`)."""
+        """Go on with the converged ``gain`` (:meth:`_gain_step`)."""
         self.converged_gain = gain.copy()
         self._steady_gain = self._columns(gain)
 
