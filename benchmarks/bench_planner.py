@@ -247,7 +247,7 @@ def robustness(per_kind: int, seed: int) -> None:
         try:
             plan = planner.plan(request)
             total = time.perf_counter() - started
-            usable, stage = True, ""
+            usable, infeasible, stage = True, False, ""
             unsafe = not recheck(planner, request, plan)
             solve_time, iterations, cost = (
                 plan.solve_time,
@@ -257,10 +257,10 @@ def robustness(per_kind: int, seed: int) -> None:
         except PlanningError as err:
             total = time.perf_counter() - started
             usable, unsafe, stage = False, False, err.stage
-            if isinstance(err, InfeasibleTaskError):
+            infeasible = isinstance(err, InfeasibleTaskError)
+            if infeasible:
                 stage = f"{err.stage} (infeasible, certified: {str(err).split(': ', 2)[2][:60]}…)"
             solve_time, iterations, cost = planner.solve_seconds, 0, np.nan
-        infeasible = not usable and stage.startswith("projection (infeasible")
         reference = ipopt(planner, request)
         solved = reference is not None and reference.status == "Solve_Succeeded"
         smooth = solved and interpolable(planner, request, reference.knots)
