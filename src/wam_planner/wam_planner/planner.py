@@ -598,7 +598,8 @@ class Planner:
 
     def _interpolated(self, request: PlanRequest, margins: NDArray):
         """A2.3 on the first of :meth:`solutions` it interpolates at the request's n; if it
-        interpolates none, on the first one with n doubled (:meth:`_interpolate`). Returns the
+        interpolates none, A2.2 continues from the first one: n doubled, warm-started, up to
+        ``interpolation_refinements`` times (§2.4: A2.3 assumes enough knots). Returns the
         request, solution, interpolant, samples."""
         candidates = self.solutions(request, margins)
         failures: list[tuple[Solution, PlanningError]] = []
@@ -612,54 +613,48 @@ class Planner:
             except (ConstraintViolationError, ProjectionError) as err:
                 raise PlanningError("projection", str(err)) from None
             try:
-                return self._interpolate(request, solution, margins, 0)
+                return self._interpolate(request, solution)
             except PlanningError as err:
                 if err.stage != "interpolation":
                     raise
                 failures.append((solution, err))
         solution, error = failures[0]
-        refinements = self.settings.interpolation_refinements
-        if (
-            self.jump(solution) is not None
-            or not refinements
-            or 2 * request.partitions > self.settings.max_partitions
-        ):
-            raise error
-        return self._interpolate(request, solution, margins, refinements)
-
-    def _interpolate(
-        self, request: PlanRequest, solution: Solution, margins: NDArray, refinements: int
-    ):
-        """A2.3 samples of ``solution``, or (``refinements`` > 0) of A2.2 continued from it:
-        n doubled, warm-started, up to ``refinements`` times (§2.4: A2.3 assumes enough
-        knots). Returns the request, solution, interpolant, samples."""
-        if refinements:
+        for _ in range(self.settings.interpolation_refinements):
+            if (
+                self.jump(solution) is not None
+                or 2 * request.partitions > self.settings.max_partitions
+            ):
+                break
             request, solution = self._refined(request, solution, margins)
-        for refinement in range(max(1, refinements)):
-            jump = self.jump(solution)
-            if jump is not None:
-                raise PlanningError("interpolation", jump, solution.residual)
             try:
-                interpolant = Interpolant(
-                    self.kinematics,
-                    request.surface,
-                    solution.times,
-                    solution.knots,
-                    request.start_velocity,
-                    request.goal_velocity,
-                    LiftSettings(tolerance=self.settings.interpolation_tolerance),
-                )
-                samples = interpolant.sample(self._times(request, request.duration))
-                return request, solution, interpolant, samples
-            except InterpolationError as err:
-                if (
-                    refinement + 1 >= refinements
-                    or 2 * request.partitions > self.settings.max_partitions
-                ):
-                    raise PlanningError(
-                        "interpolation", f"{err} (n={request.partitions})", solution.residual
-                    ) from None
-            request, solution = self._refined(request, solution, margins)
+                return self._interpolate(request, solution)
+            except PlanningError as err:
+                error = err
+        raise error
+
+    def _interpolate(self, request: PlanRequest, solution: Solution):
+        """A2.3 samples of ``solution`` at the request's period. Returns the request,
+        solution, interpolant, samples; raises :class:`PlanningError` at "interpolation"
+        where its knots jump (:meth:`jump`) or A2.3 fails."""
+        jump = self.jump(solution)
+        if jump is not None:
+            raise PlanningError("interpolation", jump, solution.residual)
+        try:
+            interpolant = Interpolant(
+                self.kinematics,
+                request.surface,
+                solution.times,
+                solution.knots,
+                request.start_velocity,
+                request.goal_velocity,
+                LiftSettings(tolerance=self.settings.interpolation_tolerance),
+            )
+            samples = interpolant.sample(self._times(request, request.duration))
+        except InterpolationError as err:
+            raise PlanningError(
+                "interpolation", f"{err} (n={request.partitions})", solution.residual
+            ) from None
+        return request, solution, interpolant, samples
 
     def _refined(self, request: PlanRequest, solution: Solution, margins: NDArray):
         """The request with n doubled and its solution warm-started from ``solution``."""
