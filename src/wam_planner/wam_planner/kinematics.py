@@ -126,8 +126,10 @@ class WamKinematics:
         return self._offsets[0] + rotation @ self._offsets[1]
 
     def position(self, q: NDArray) -> NDArray:
-        """p(q) for a batch (N, q) → (N, 3)."""
-        return self.first_order(q)[0]
+        """p(q) for a batch (N, q) → (N, 3). Not kept among the recent results: its batches
+        (certificates over thousands of boxes, checks of every sample) are not evaluated
+        again, and would push out the knots Newton does evaluate again."""
+        return self._first_order(np.ascontiguousarray(q, dtype=float))[0]
 
     def first_order(self, q: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """p (N, 3), ∂p (N, 3, q), joint axes w (N, q, 3) and o (N, 3).
