@@ -40,6 +40,7 @@ newest stamp (sim_node's resend while it waits) is dropped and counted as a dupl
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import threading
@@ -49,7 +50,7 @@ from typing import Any
 
 import numpy as np
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
@@ -405,19 +406,21 @@ class CalibrationServiceNode(Node):
         )
         self._executor = SingleThreadedExecutor()
         self._executor.add_node(self)
-        self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._spin, name="jr3_calibration", daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        while self.context.ok() and not self._stopping.is_set():
-            self._executor.spin_once(timeout_sec=STOP_POLL)
+        """Serve requests until :meth:`stop`, blocked in the wait set in between. (Woken every
+        0.1 s to poll for a stop, this thread took the GIL ten times a second from the 1 kHz
+        loop sharing its process, for ~0.3 ms of executor bookkeeping each time.)"""
+        with contextlib.suppress(ExternalShutdownException):  # the context shut down first
+            self._executor.spin()
 
     def stop(self) -> None:
-        """End the thread (a waiting calibration returns once the process stops)."""
-        self._stopping.set()
-        self._thread.join(timeout=2.0)
+        """End the thread: the executor's shutdown wakes its wait (a waiting calibration
+        returns once the process stops)."""
         self._executor.shutdown(timeout_sec=1.0)
+        self._thread.join(timeout=2.0)
         self.destroy_node()
 
 
