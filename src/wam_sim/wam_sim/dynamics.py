@@ -54,6 +54,8 @@ SEPARATION_RATE = 1e-6  # m/s: a contact in contact closing faster than this has
 RESTITUTION_SPEED = 1e-3  # m/s: slower impacts are plastic (no Zeno chain of tiny bounces)
 COMPLEMENTARITY_TOLERANCE = 1e-9
 SINGULAR_DETERMINANT = 1e-12  # relative: two contact rows this close to dependent
+NO_WRENCH = np.zeros(6)  # the contact wrench without contacts (read-only, shared)
+NO_WRENCH.setflags(write=False)
 
 
 def model_with_gravity(model: pin.Model, gravity_on: bool) -> pin.Model:
@@ -138,10 +140,11 @@ class ContactDynamics:
         self._all_active = environment.count == 0
         self._rows_independent: bool | None = None
         self._bilateral = False
-        self._free = environment.count == 0
-        self._compliant = not self._free and environment.kind is ContactKind.COMPLIANT
+        #: whether the environment has no contacts
+        self.free = environment.count == 0
+        self._compliant = not self.free and environment.kind is ContactKind.COMPLIANT
         #: whether the environment's contacts are rigid (complementarity, impacts)
-        self.rigid = not (self._free or self._compliant)
+        self.rigid = not (self.free or self._compliant)
         w, identity = self.omega, np.eye(environment.count)
         # [φ; Ṅ_jᵀ q̇; φ̇] ↦ Ṅ_jᵀ q̇ + 2ω φ̇ + ω² φ
         self._stabilisation = np.hstack([w * w * identity, identity, 2.0 * w * identity])
@@ -216,7 +219,7 @@ class ContactDynamics:
         """q̈ with unilateral contacts (rigid: complementarity on the active set; compliant:
         spring–damper). ``evaluated``: the contact terms at ``(q, q̇)`` are already in
         :attr:`data` (see :meth:`update_active_set`)."""
-        if self._free:
+        if self.free:
             return pin.aba(self.model, self.data, q, v, tau).copy()
         contacts = self.contacts
         if self._bilateral:  # every contact in the active set, independent rows
@@ -397,7 +400,10 @@ class Integrator:
         return self._last_sample(a)
 
     def _last_sample(self, a: np.ndarray) -> Sample:
-        forces, contacts = self.dynamics.forces.copy(), self.dynamics.contacts
+        dyn = self.dynamics
+        if dyn.free:  # empty forces and centres (nothing to copy), the shared zero wrench
+            return Sample(a, dyn.forces, dyn.contacts.centres, NO_WRENCH)
+        forces, contacts = dyn.forces.copy(), dyn.contacts
         return Sample(a, forces, contacts.centres.copy(), contacts.wrench_at_centres(forces))
 
     def _rk4(

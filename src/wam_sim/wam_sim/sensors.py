@@ -66,18 +66,19 @@ class ForceSensor:
         # the probe by payload name (its payloads.yaml inertia) or as the plant's inertia
         self.inertia = probe_inertia(probe) if isinstance(probe, str) else probe
         self._gravity = pin.Motion(model.gravity.linear, np.zeros(3))
+        self._contact = pin.Force.Zero()
         self.bias = np.asarray(bias, dtype=float)
         self.noise_std = np.asarray(noise_std, dtype=float)
         self.rng = rng
         self.noise_on = False
 
     def true_wrench(
-        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: pin.Force | None
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, contact: np.ndarray | None
     ) -> np.ndarray:
         """The wrench the probe exerts on the sensor (no bias, no noise), sensor axes.
 
-        ``contact``: the contact forces as one wrench at the base origin, base axes (``None``
-        without contacts).
+        ``contact``: the contact forces as one wrench ``[f; τ]`` at the base origin, base axes
+        (``None`` without contacts).
         """
         model, data, inertia, frame = self.model, self.data, self.inertia, self.frame_id
         pin.forwardKinematics(model, data, q, v, a)
@@ -87,7 +88,8 @@ class ForceSensor:
         gravity = placement.actInv(self._gravity)  # [E g; 0], Eq. C.3.1
         wrench = inertia * (gravity - acceleration) - inertia.vxiv(velocity)
         if contact is not None:
-            wrench += placement.actInv(contact)
+            self._contact.vector = contact  # (cheaper than a new pin.Force)
+            wrench += placement.actInv(self._contact)
         return wrench.vector
 
     def impulse(self, q: np.ndarray, dv: np.ndarray, contact: pin.Force) -> np.ndarray:

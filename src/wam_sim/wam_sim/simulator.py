@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-import pinocchio as pin
 
 from wam_description.model import shared_model
 from wam_description.rejections import InputError
@@ -452,7 +451,7 @@ class Simulator:
         if sample is None:
             sample = self.integrator.sample(self.q, self.v, self._held_torque)
         self.sample = sample
-        contact = pin.Force(sample.wrench) if self.environment.count else None
+        contact = sample.wrench if self.environment.count else None
         self.true_wrench = self.force_sensor.true_wrench(
             self.q, self.v, sample.accelerations, contact
         )
