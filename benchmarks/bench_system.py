@@ -12,6 +12,8 @@ that would take CPU from the loop):
   integrated with a command that does not answer them), latency from the simulator sending a
   cycle's sensors to receiving the command computed from them (median of the reported p50,
   worst reported p99 and max), and CPU per process (utime + stime from /proc);
+* in both, the share of the cores' time the hypervisor took (``steal`` in /proc/stat): on
+  a virtual machine, misses come in bursts while it does;
 * in both, from the driver's own report: the share of cycles in which it applied a command
   of the controller, and its watchdog trips. A tripped watchdog zeroes the currents and
   answers every cycle at once, so without this check a loop that lost its controller looked
@@ -70,6 +72,14 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def steal_seconds() -> float:
+    """CPU time the hypervisor took from this machine's virtual cores (all cores, /proc/stat
+    ``steal``; 0 on bare metal): a virtual core it takes stops every thread on it, real-time
+    priority or not."""
+    fields = Path("/proc/stat").read_text().splitlines()[0].split()
+    return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+
+
 def measure(
     layout: str, timing: str, window: float, warmup: float, realtime: tuple[str, ...] = ()
 ) -> dict:
@@ -99,10 +109,11 @@ def measure(
                 spin(executor, 0.2)
             spin(executor, warmup)
             cpu0 = {p.name: cpu_seconds(p.pid) for p in started}
-            t0 = time.monotonic()
+            steal0, t0 = steal_seconds(), time.monotonic()
             spin(executor, window + 1.5)  # the first report after t0 opens the window
             elapsed = time.monotonic() - t0
             cpu = {p.name: (cpu_seconds(p.pid) - cpu0[p.name]) / elapsed for p in started}
+            steal = (steal_seconds() - steal0) / (elapsed * os.cpu_count())
         finally:
             executor.shutdown(timeout_sec=1.0)
             node.destroy_node()
@@ -131,6 +142,7 @@ def measure(
         "latency_ms": [float(np.nanmedian(lat[:, 0])), float(np.nanmax(lat[:, 1])),
                        float(np.nanmax(lat[:, 2]))],
         "cpu_percent": {k: 100.0 * v for k, v in cpu.items()},
+        "steal_percent": 100.0 * steal,
     }  # fmt: skip
 
 
@@ -149,7 +161,7 @@ def report(name: str, r: dict) -> None:
         f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; controller's commands applied in "
         f"{r['commanded_percent']:.1f} % of the cycles, watchdog trips "
         f"{'unknown (no driver report)' if r['watchdog_trips'] is None else r['watchdog_trips']}; "
-        f"CPU {cpu}"
+        f"CPU {cpu}; host steal {r['steal_percent']:.2f} % of the cores' time"
     )
 
 
