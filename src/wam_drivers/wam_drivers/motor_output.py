@@ -67,6 +67,9 @@ class MotorOutput:
             -np.minimum(most, MAX_NEGATIVE),
             np.minimum(most, MAX_POSITIVE),
         )
+        # the same on Python numbers, for the per-cycle path (cheaper than numpy for four)
+        self._limits = self.current_limit.tolist()
+        self._step_bounds = list(zip(self._lowest.tolist(), self._highest.tolist(), strict=True))
         n = len(transmission.current_limit)
         self.clamps = {kind: np.zeros(n, dtype=np.int64) for kind in CLAMP_KINDS}
         self.zero_codes = np.full(n, DAC_ZERO_CODE, dtype=np.int64)
@@ -99,15 +102,21 @@ class MotorOutput:
         return steps
 
     def codes_for(self, torques: NDArray) -> NDArray:
-        """DAC codes for validated joint torques, clamping (and counting) per motor."""
+        """DAC codes for validated joint torques, clamping (and counting) per motor: the
+        nearest step to each current (``round``: half to even, as ``np.rint``), within the
+        limits."""
         currents = self.transmission.currents_for(torques)
-        over = np.abs(currents) > self.current_limit
-        if over.any():
+        values = currents.tolist()
+        if any(map(operator.gt, map(abs, values), self._limits)):
+            over = np.abs(currents) > self.current_limit
             self.clamps["cable_limit"] += over & self._cable_binds
             self.clamps["dac_range"] += over & ~self._cable_binds
-        steps = np.rint(currents / self._amps_per_code)
-        steps = np.minimum(np.maximum(steps, self._lowest), self._highest)
-        return (DAC_ZERO_CODE - steps).astype(np.int64)
+        per_code = self._amps_per_code
+        codes = [
+            DAC_ZERO_CODE - min(max(round(i / per_code), lowest), highest)
+            for i, (lowest, highest) in zip(values, self._step_bounds, strict=True)
+        ]
+        return np.array(codes, dtype=np.int64)
 
     def currents_of(self, codes: NDArray) -> NDArray:
         """Amplifier currents (A) the codes command."""
