@@ -80,6 +80,7 @@ class ForceCompensator:
         self.gravity = np.asarray(gravity, dtype=float)
         self.calibration = calibration
         self.gravity_sensor = np.zeros(3)  # g_s of the last compensate()
+        self._wrench = pin.Force.Zero()  # reused: constructing a pin.Force costs ~2 µs
 
     def sensor_placement(self, q: NDArray) -> pin.SE3:
         """Pose of the sensor frame in the base frame (``E`` and ``p``)."""
@@ -98,7 +99,8 @@ class ForceCompensator:
         c = self.calibration
         g_s = self.gravity_sensor = placement.rotation.T @ self.gravity
         compensated = raw - c.bias - gravity_wrench(g_s, c.mass, c.mass_com)
-        contact = placement.act(pin.Force(compensated)).vector
+        self._wrench.vector = compensated
+        contact = placement.act(self._wrench).vector
         return compensated, contact
 
 
