@@ -40,6 +40,12 @@ MAX_POSITIVE = DAC_ZERO_CODE  # code 0: +10 V
 MAX_NEGATIVE = DAC_MAX_CODE - DAC_ZERO_CODE  # code 0x1FFF: -10 V * 4095/4096
 
 
+def _beyond(currents: list[float], limits: list[float]) -> bool:
+    """Whether some ``|Iᵢ|`` exceeds its limit, on Python floats (numpy's per-call cost
+    exceeds the arithmetic on four values: the 1 kHz path)."""
+    return any(map(operator.gt, map(abs, currents), limits))
+
+
 def peak_currents(transmission: Transmission) -> NDArray:
     """Motor currents (A) of the motors' peak torques (wam4.yaml ``motor_level.peak``)."""
     peak = wam4()["limits"]["torque"]["motor_level"]["peak"]
@@ -67,7 +73,7 @@ class MotorOutput:
             -np.minimum(most, MAX_NEGATIVE),
             np.minimum(most, MAX_POSITIVE),
         )
-        # the same on Python numbers, for the per-cycle path (cheaper than numpy for four)
+        # the same on Python numbers, for the per-cycle path
         self._limits = self.current_limit.tolist()
         self._step_bounds = list(zip(self._lowest.tolist(), self._highest.tolist(), strict=True))
         n = len(transmission.current_limit)
@@ -83,8 +89,7 @@ class MotorOutput:
         beyond the motors' peak torque)."""
         tau = finite_vector("effort", torques, self.size)
         currents = self.transmission.currents_for(tau)
-        # on Python floats first: numpy's flatnonzero costs µs on four values (1 kHz path)
-        if any(map(operator.gt, map(abs, currents.tolist()), self._peaks)):
+        if _beyond(currents.tolist(), self._peaks):
             m = int(np.flatnonzero(np.abs(currents) > self.peak_current)[0])
             raise InputError(
                 f"effort {tau.tolist()} N·m needs {currents[m]:.3g} A on motor M{m + 1}, beyond "
@@ -107,7 +112,7 @@ class MotorOutput:
         limits."""
         currents = self.transmission.currents_for(torques)
         values = currents.tolist()
-        if any(map(operator.gt, map(abs, values), self._limits)):
+        if _beyond(values, self._limits):
             over = np.abs(currents) > self.current_limit
             self.clamps["cable_limit"] += over & self._cable_binds
             self.clamps["dac_range"] += over & ~self._cable_binds

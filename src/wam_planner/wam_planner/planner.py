@@ -230,12 +230,10 @@ class Planner:
         ``start``, default q) in piece ``of`` (:mod:`wam_planner.components`; default: the
         nearest one's) at least ``branch_margin`` inside it: the nearest one if it is so,
         else the result of a second search within the piece's bounds."""
-        margin = self.settings.limit_margin
-        lower, upper = self.model.lower + margin, self.model.upper - margin
+        lower, upper, inside = self._projection_bounds()
         constraint = SurfaceConstraint(self.kinematics, surface)
         nearest = nearest_on_surface(constraint, q, lower, upper, start=start)
         of = of or self.piece(nearest, surface)
-        inside = self.settings.branch_margin + margin
         if room(self.kinematics, of, nearest) >= inside:
             return nearest
         lower, upper = piece_limits(self.kinematics, of, float(nearest[-1]), lower, upper, inside)
@@ -243,6 +241,13 @@ class Planner:
             raise ProjectionError(f"{of} lies outside the joint limits")
         start = np.clip(q if start is None else start, lower, upper)
         return nearest_on_surface(constraint, q, lower, upper, start=start)
+
+    def _projection_bounds(self) -> tuple[NDArray, NDArray, float]:
+        """The joint limits less ``limit_margin``, and how far inside its piece a projected
+        configuration must lie (``branch_margin`` + ``limit_margin``)."""
+        margin = self.settings.limit_margin
+        inside = self.settings.branch_margin + margin
+        return self.model.lower + margin, self.model.upper - margin, inside
 
     def piece(self, q: NDArray, surface: Plane | Sphere, enforce_limits: bool = True) -> Piece:
         """The piece of on-surface configuration q (:func:`wam_planner.components.piece`)."""
@@ -338,9 +343,7 @@ class Planner:
             return line
         of = self.piece(problem.y0, surface)
         constraint = SurfaceConstraint(self.kinematics, surface)
-        margin = self.settings.limit_margin
-        lower, upper = self.model.lower + margin, self.model.upper - margin
-        inside = self.settings.branch_margin + margin
+        lower, upper, inside = self._projection_bounds()
         near = float(problem.y0[-1])
         piece_lower, piece_upper = piece_limits(self.kinematics, of, near, lower, upper, inside)
 
@@ -416,9 +419,8 @@ class Planner:
             ends, null_directions(self.kinematics, np.vstack([problem.y0, problem.yn]))
         )
         path = continuation(self.kinematics, target, reference, direction, times, problem.y0)
-        inside = self.settings.limit_margin
-        knots = np.clip(path.positions, self.model.lower + inside, self.model.upper - inside)
-        return interp1d(times, knots, axis=0)
+        lower, upper, _ = self._projection_bounds()
+        return interp1d(times, np.clip(path.positions, lower, upper), axis=0)
 
     def _inside(self, guess, request: PlanRequest, margins: NDArray | None):
         """``guess`` clipped strictly inside the (tightened) bounds of :meth:`bounds`."""
