@@ -11,7 +11,10 @@ that would take CPU from the loop):
 * real time (1 kHz on the wall clock): achieved rate, missed cycles (cycles the simulator
   integrated with a command that does not answer them), latency from the simulator sending a
   cycle's sensors to receiving the command computed from them (median of the reported p50,
-  worst reported p99 and max), and CPU per process (utime + stime from /proc);
+  worst reported p99 and max), the p99 age of the torque in use (periods from the sensors it
+  was computed from to the end of the cycle it drives: 1 for the cycle's own answer; over
+  the window, from the simulator's counts per age), and CPU per process (utime + stime from
+  /proc);
 * in both, the share of the cores' time the hypervisor took (``steal`` in /proc/stat): on
   a virtual machine, misses come in bursts while it does;
 * in both, from the driver's own report: the share of cycles in which it applied a command
@@ -21,8 +24,9 @@ that would take CPU from the loop):
 
 It prints the numbers and the ratios of the chosen layout (the first of ``--layouts``;
 default: system.yaml's) to the others as measured in the same run. Targets (issue 13, 2
-cores): lockstep RTF >= 1.0; real time >= 999 Hz, missed <= 0.1 %, p99 <= 1 ms with
-SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and missed <= 1 % without.
+cores): lockstep RTF >= 1.0; real time >= 999 Hz, missed <= 0.1 %, p99 <= 1 ms and the
+torque in use at most 2 cycles old at p99 with SCHED_FIFO (``chrt -f 50``), p99 <= 2 ms and
+missed <= 1 % without.
 
 Run inside ``source scripts/env.sh``: ``python benchmarks/bench_system.py [--window S]``.
 """
@@ -43,10 +47,14 @@ from rclpy.experimental import EventsExecutor
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.system import default_layout, layouts, loop_nodes, node_set, processes
 from wam_description import names
-from wam_sim.loop_timing import TIMING_REPORTS
+from wam_sim.loop_timing import AGE_KEYS, OLDEST_AGE, TIMING_REPORTS, age_percentile
 
 PERIOD = 1e-3
 START_TIMEOUT = 120.0  # s for the loop's first cycle (discovery across the processes)
+
+
+class NotMeasuredError(RuntimeError):
+    """A case whose window holds too few of the simulator's reports to measure it."""
 
 
 class Reports:
@@ -119,11 +127,18 @@ def measure(
             node.destroy_node()
             stop_processes(started)
     in_window = [(t, v) for t, v in reports.reports if t >= t0]
+    if len(in_window) < 2:  # its 1 Hz diagnostics starved: the loop took the process's time
+        raise NotMeasuredError(
+            f"{len(in_window)} simulator report(s) in the {window:.0f} s window (CPU "
+            + ", ".join(f"{k} {100.0 * v:.0f}%" for k, v in cpu.items())
+            + f"; host steal {100.0 * steal:.2f} % of the cores' time)"
+        )
     (t_first, first), (t_last, last) = in_window[0], in_window[-1]
     steps = last["steps"] - first["steps"]
     missed = last["stale_command_steps"] - first["stale_command_steps"]
     lat = np.array([[v["latency_p50_ms"], v["latency_p99_ms"], v["latency_max_ms"]]
                     for _, v in in_window[1:]])  # fmt: skip
+    ages = [last[k] - first[k] for k in AGE_KEYS]
     driven = [(t, v) for t, v in driver.reports if t >= t0]
     commanded, trips = float("nan"), None  # unknown: the driver's reports starved
     if len(driven) >= 2:
@@ -139,6 +154,7 @@ def measure(
         "rate": steps / (t_last - t_first),
         "real_time_factor": steps * PERIOD / (t_last - t_first),
         "missed_percent": 100.0 * missed / max(steps, 1),
+        "age_p99": age_percentile(ages, 99.0),
         "latency_ms": [float(np.nanmedian(lat[:, 0])), float(np.nanmax(lat[:, 1])),
                        float(np.nanmax(lat[:, 2]))],
         "cpu_percent": {k: 100.0 * v for k, v in cpu.items()},
@@ -158,11 +174,18 @@ def report(name: str, r: dict) -> None:
     print(
         f"{name:>28}: {r['rate']:7.0f} cycles/s (RTF {r['real_time_factor']:.2f}), "
         f"missed {r['missed_percent']:.2f} %, sensors->command p50/p99/max "
-        f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms; controller's commands applied in "
+        f"{p50:.2f}/{p99:.2f}/{worst:.2f} ms, torque age p99 {age_text(r['age_p99'])}; "
+        f"controller's commands applied in "
         f"{r['commanded_percent']:.1f} % of the cycles, watchdog trips "
         f"{'unknown (no driver report)' if r['watchdog_trips'] is None else r['watchdog_trips']}; "
         f"CPU {cpu}; host steal {r['steal_percent']:.2f} % of the cores' time"
     )
+
+
+def age_text(age: int | None) -> str:
+    if age is None:
+        return "unknown"
+    return f"{'>= ' if age >= OLDEST_AGE else ''}{age} cycles"
 
 
 def print_targets(results: dict, layout: str) -> None:
@@ -173,17 +196,19 @@ def print_targets(results: dict, layout: str) -> None:
     for rt, (missed, p99_target) in ((True, (0.1, 1.0)), (False, (1.0, 2.0))):
         r = results.get((layout, "real_time", rt))
         if r is None:
-            if rt:
-                print("  real time with SCHED_FIFO: not run (README: real-time priority)")
+            hint = " (no permission? README: real-time priority)" if rt else ""
+            what = "with SCHED_FIFO" if rt else "at normal priority"
+            print(f"  real time {what}: not measured{hint}")
             continue
         p99 = r["latency_ms"][1]
         closed = {0: "", None: " NOT VERIFIED: no driver report in the window"}.get(
             r["watchdog_trips"], " NOT A CLOSED LOOP: the watchdog tripped"
         )
+        age = f", torque age p99 {age_text(r['age_p99'])} (<= 2)" if rt else ""
         print(
             f"  real time{' with SCHED_FIFO' if rt else ', normal priority'}: {r['rate']:.0f} Hz "
             f"(>= 999), missed {r['missed_percent']:.2f} % (<= {missed}), p99 {p99:.2f} ms "
-            f"(<= {p99_target}){closed}"
+            f"(<= {p99_target}){age}{closed}"
         )
 
 
@@ -211,9 +236,14 @@ def main() -> None:
     results = {}
     try:
         for layout, timing, prefix in cases:
-            r = measure(layout, timing, args.window, args.warmup, prefix)
+            name = f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}"
+            try:
+                r = measure(layout, timing, args.window, args.warmup, prefix)
+            except NotMeasuredError as err:
+                print(f"{name:>28}: not measured: {err}")
+                continue
             results[layout, timing, bool(prefix)] = r
-            report(f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}", r)
+            report(name, r)
     finally:
         rclpy.shutdown()
     chosen = args.layouts[0]

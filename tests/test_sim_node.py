@@ -24,6 +24,7 @@ from wam_description.model import shared_model
 from wam_description.node_support import seconds
 from wam_interfaces.msg import ContactModel, EncoderCounts, JointAccelerations, MotorCurrentCommand
 from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
+from wam_sim.loop_timing import AGE_KEYS, OLDEST_AGE
 
 Q0 = [0.1, 0.9, 0.2, 1.5]  # config/wam_sim.yaml initial_positions
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -93,11 +94,18 @@ class Lockstep:
         self.truth[round(stamp / 1e-3)] = list(msg.position) + list(msg.velocity)
 
     def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """The rejections; the timing counters with the counts per command age (one report:
+        consistent with each other)."""
+        timing = {}
         for status in msg.status:
             if status.name.endswith("sim_node: input validation"):
                 self.rejected = {v.key: int(v.value) for v in status.values}
             if status.name.endswith("sim_node: timing"):
-                self.timing = {v.key: int(v.value) for v in status.values}
+                timing.update({v.key: int(v.value) for v in status.values})
+            if status.name.endswith("sim_node: command latency"):
+                timing.update({v.key: int(v.value) for v in status.values if v.key in AGE_KEYS})
+        if timing:
+            self.timing = timing
 
     def run(self, cycles: int) -> None:
         start = self.cycle
@@ -406,12 +414,20 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     spin_until(ros_node, lambda: loop.timing.get("steps", 0) >= 500 and latency, timeout=30.0)
     unanswered = dict(loop.timing)  # one report: its counters are consistent
     assert unanswered["stale_command_steps"] == unanswered["steps"]
+    # every cycle drove the arm with the start's zero command, older each cycle
+    assert sum(unanswered[k] for k in AGE_KEYS) == unanswered["steps"]
+    assert unanswered["command_age_1"] == 0
+    assert unanswered[AGE_KEYS[-1]] >= unanswered["steps"] - OLDEST_AGE
     assert math.isnan(latency["latency_p50_ms"])
     loop.answer = True
     spin_until(ros_node, lambda: loop.timing["steps"] >= unanswered["steps"] + 3000, timeout=60.0)
-    answered = {k: loop.timing[k] - unanswered[k] for k in ("steps", "stale_command_steps")}
+    answered = {k: loop.timing[k] - unanswered[k] for k in ("steps", "stale_command_steps",
+                                                            *AGE_KEYS)}  # fmt: skip
     print(f"answered by the test: {answered}, latency {latency}")
     assert answered["stale_command_steps"] < answered["steps"]
+    # the cycles integrated with their own answer drove the arm with a torque 1 period old
+    assert answered["command_age_1"] == answered["steps"] - answered["stale_command_steps"]
+    assert sum(answered[k] for k in AGE_KEYS) == answered["steps"]
     assert 0.0 < latency["latency_p50_ms"] <= latency["latency_p99_ms"] < 1000.0
 
 
@@ -433,7 +449,8 @@ def test_real_time_speculates_after_a_late_answer(start_node, ros_node):
     ros_node.create_subscription(EncoderCounts, names.ENCODER_COUNTS_TOPIC, on_counts, 1)
 
     def counted(cycles: int) -> dict[str, int]:
-        before = dict(loop.timing or {"steps": 0, "stale_command_steps": 0, "speculations": 0})
+        keys = ("steps", "stale_command_steps", "speculations", *AGE_KEYS)
+        before = dict(loop.timing or dict.fromkeys(keys, 0))
         spin_until(ros_node, lambda: loop.timing.get("steps", 0) >= before["steps"] + cycles,
                    timeout=60.0)  # fmt: skip
         return {k: loop.timing[k] - before[k] for k in before}
@@ -441,6 +458,10 @@ def test_real_time_speculates_after_a_late_answer(start_node, ros_node):
     counted(300)  # past the start
     late = counted(2000)
     assert late["stale_command_steps"] == late["steps"]  # no cycle ever got its own answer
+    # each drove the arm with the previous cycle's answer (a speculation released in time)
+    # or an older one (the test's answers can come more than a period late)
+    assert late["command_age_1"] == 0 and sum(late[k] for k in AGE_KEYS) == late["steps"]
+    assert late["command_age_2"] > 0
     # (two late answers in a period: one; with this test's process slow, fewer answers come
     # right after their deadline: 5 % of the cycles at a load average of 5, against ≥ 25 %)
     assert late["speculations"] >= 0.02 * late["steps"]
@@ -451,6 +472,7 @@ def test_real_time_speculates_after_a_late_answer(start_node, ros_node):
     assert replaced["speculations"] >= 0.02 * replaced["steps"]
     # (how many own answers come in time depends on the machine's load)
     assert replaced["stale_command_steps"] < replaced["steps"]
+    assert replaced["command_age_1"] == replaced["steps"] - replaced["stale_command_steps"]
 
 
 def test_real_time_warms_up_in_lockstep_then_follows_the_wall_clock(start_node, ros_node):

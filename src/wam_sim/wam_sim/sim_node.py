@@ -47,11 +47,15 @@ makes the current cycle integrate at once with it held, a speculation (counted a
 (``Simulator.snapshot``/``restore``). Without it a late answer made the next deadline
 integrate before sending the sensors, 0.2–0.5 ms late, which left the next answer too
 little time: misses came in runs of up to 18 cycles. Missed periods are caught up (at most
-``MAX_CATCH_UP`` per tick); ``lost_periods`` = elapsed periods − released cycles, and the
-cycles integrated with a command that does not answer them count as stale-command steps (a
-missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than the cycle). In both
-modes /diagnostics reports the latency from sending a cycle's sensors to receiving the
-command that answers it (p50/p99/max over the last 1000 answers, ``loop_timing``).
+``MAX_CATCH_UP`` per tick; of cycles caught up back to back only the last publishes its
+sensors, all publish their ground truth); ``lost_periods`` = elapsed periods − released
+cycles, and the cycles integrated with a command that does not answer them count as
+stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than
+the cycle). In both modes /diagnostics reports the latency from sending a cycle's sensors to
+receiving the command that answers it (p50/p99/max over the last 1000 answers,
+``loop_timing``) and, since
+start, how many cycles drove the arm with a torque of each age (``command_age_1``: computed
+from the cycle's own sensors; ``command_age_2``: from the previous cycle's, …).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
 subscriber kind can match; a recorder lagging up to a second loses nothing), the command
@@ -100,7 +104,7 @@ from wam_interfaces.srv import ResetSimulation, SetDisturbances, SetEnvironment
 from wam_sim.actuators import TorqueRipple
 from wam_sim.contact import make_environment
 from wam_sim.dynamics import Impact
-from wam_sim.loop_timing import LATENCY_REPORT, TIMING_REPORT, CommandLatency
+from wam_sim.loop_timing import LATENCY_REPORT, TIMING_REPORT, CommandAge, CommandLatency
 from wam_sim.plant import ModelMismatch
 from wam_sim.simulator import CycleTruth, Disturbances, Simulator, SimulatorConfig, Snapshot
 from wam_sim.transforms import LinkTransform, LinkTransforms
@@ -330,7 +334,10 @@ class SimNode(Node):
             "speculations": 0,
         }
         self.command = np.zeros(self.sim.wam.nq)  # last accepted command, held
+        self._command_cycle = -1  # the cycle it answers
+        self._integrated_age = 1  # the age of the command the cycle integrated last used
         self.latency = CommandLatency()
+        self.age = CommandAge()
         self._sent = [0.0] * SENT_KEPT  # when the sensors of the last cycles went out
         self._ahead = False  # real time: the current cycle integrated before its deadline
         self._ahead_truth: CycleTruth | None = None
@@ -443,7 +450,7 @@ class SimNode(Node):
             self,
             self.rejections,
             diagnostics_period,
-            {TIMING_REPORT: self.timing, LATENCY_REPORT: self.latency.summary},
+            {TIMING_REPORT: self.timing, LATENCY_REPORT: self._freshness},
         )
         if self.lockstep or self.warmup_cycles:  # cycles that wait for their commands
             self.watchdog_timer = self.create_timer(self.resend_period, self.on_watchdog)
@@ -545,6 +552,7 @@ class SimNode(Node):
     def integrate(self, currents: np.ndarray) -> CycleTruth | None:
         """Integrate the current cycle with ``currents``; None if the integration diverged
         (the arm is reset to ``initial_positions``)."""
+        self._integrated_age = self.sim.cycle + 1 - self._command_cycle
         try:
             return self.sim.step(currents)
         except FloatingPointError as err:
@@ -556,15 +564,22 @@ class SimNode(Node):
             self.sim.reset(self.initial_positions, restart=False)
             return None
 
-    def release(self, truth: CycleTruth | None) -> None:
-        """Publish the next cycle's sensors, then the integrated cycle's truth (the sensors
-        first: they start the loop's next cycle)."""
+    def release(self, truth: CycleTruth | None, sensors: bool = True) -> None:
+        """Publish the next cycle's sensors (unless ``sensors`` is False: a cycle caught up
+        and passed at once), then the integrated cycle's truth (the sensors first: they start
+        the loop's next cycle)."""
         self.timing["steps"] += 1
-        self.publish_sensors()
+        self.age.add(self._integrated_age)
+        if sensors:
+            self.publish_sensors()
         self._fresh = True
         self._waiting_since = time.monotonic()
         if truth is not None:
             self.publish_truth(truth)
+
+    def _freshness(self) -> dict[str, float]:
+        """The "command latency" report: sensors-to-answer latency and the torques' ages."""
+        return {**self.latency.summary(), **self.age.summary()}
 
     def reject(self, kind: str, message: str) -> None:
         total = self.rejections.count(kind)
@@ -583,7 +598,7 @@ class SimNode(Node):
             else:
                 self.timing["late_commands"] += 1  # an answer to a cycle already integrated
             return
-        self.command = currents
+        self.command, self._command_cycle = currents, msg.cycle
         if 0 <= self.released - msg.cycle < SENT_KEPT:
             self.latency.add(time.monotonic() - self._sent[msg.cycle % SENT_KEPT])
         if waits:
@@ -667,22 +682,29 @@ class SimNode(Node):
         self._started = True
 
     def on_tick(self) -> None:
-        """Real time: integrate every cycle whose deadline passed (at most MAX_CATCH_UP)."""
+        """Real time: integrate every cycle whose deadline passed (at most MAX_CATCH_UP).
+
+        Cycles caught up back to back publish their ground truth, but only the last one its
+        sensors: the others' would be superseded at once (the loop's subscriptions keep the
+        newest sample), as a late control computer reads only the newest encoder counts;
+        publishing them cost a behind loop the CPU it needed to catch up (2026-12-21).
+        """
         if not (self._started and self.context.ok()):  # (warming up: on_watchdog resends)
             return
         due = int((time.monotonic() - self._t0) / self.sim.config.period)
         first = self.released
         steps = min(due - first, MAX_CATCH_UP)
-        for _ in range(steps):
+        for k in range(steps):
+            newest = k == steps - 1
             if self._ahead:
                 if self._speculation is not None:  # integrated with the held command
                     self._speculation = None
                     self.timing["stale_command_steps"] += 1
                 self._ahead = False
-                self.release(self._ahead_truth)
+                self.release(self._ahead_truth, newest)
                 continue
             self.timing["stale_command_steps"] += 1  # a missed cycle of the loop
-            self.advance(self.command)
+            self.release(self.integrate(self.command), newest)
         # cycle c is late if integrated more than one period after its deadline (c + 1) T
         self.timing["late_periods"] += max(0, min(first + steps, due - 1) - first)
         self.timing["elapsed_periods"] = due
@@ -704,6 +726,7 @@ class SimNode(Node):
             return response
         response.success, response.joint_positions_used = True, used.tolist()
         response.message = f"reset: cycle 0, seed {self.sim.seed}"
+        self._command_cycle = -1  # the held command answers no cycle of the new run
         self._ahead, self._speculation = False, None
         if self._started:
             self._start_schedule()
