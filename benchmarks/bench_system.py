@@ -17,6 +17,9 @@ that would take CPU from the loop):
   /proc);
 * in both, the share of the cores' time the hypervisor took (``steal`` in /proc/stat): on
   a virtual machine, misses come in bursts while it does;
+* the real-time cases hold system.yaml's CPU latency request (``wam_bringup.cpu_latency``,
+  where permitted), as the main job does; the chosen layout is measured once more without
+  it, and the two are compared;
 * in both, from the driver's own report: the share of cycles in which it applied a command
   of the controller, and its watchdog trips. A tripped watchdog zeroes the currents and
   answers every cycle at once, so without this check a loop that lost its controller looked
@@ -37,6 +40,7 @@ import argparse
 import os
 import tempfile
 import time
+from contextlib import nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -44,8 +48,16 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
 
+from wam_bringup.cpu_latency import request_for
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
-from wam_bringup.system import default_layout, layouts, loop_nodes, node_set, processes
+from wam_bringup.system import (
+    cpu_latency_us,
+    default_layout,
+    layouts,
+    loop_nodes,
+    node_set,
+    processes,
+)
 from wam_description import names
 from wam_sim.loop_timing import AGE_KEYS, OLDEST_AGE, TIMING_REPORTS, age_percentile
 
@@ -224,28 +236,55 @@ def main() -> None:
                         "the others); the targets are checked on the first")  # fmt: skip
     parser.add_argument("--timings", nargs="+", default=["lockstep", "real_time"],
                         choices=["lockstep", "real_time"])  # fmt: skip
+    parser.add_argument("--cpu-latency-us", type=int, default=cpu_latency_us(),
+                        help="PM QoS CPU latency bound held in the real-time cases (-1: none; "
+                        "default: system.yaml); the chosen layout is also measured without "
+                        "it")  # fmt: skip
     args = parser.parse_args()
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     print(f"load average before: {os.getloadavg()}")
     realtime = realtime_prefix(args.realtime_priority)
-    cases = [(layout, timing, ()) for layout in args.layouts
+    latency = request_for(args.cpu_latency_us)
+    held = latency is not None and latency.acquire().held  # (warns once if not permitted)
+    if latency is not None:
+        latency.release()
+        print(f"CPU latency request in the real-time cases: "
+              f"{f'{args.cpu_latency_us} us' if held else 'none'}")  # fmt: skip
+    cases = [(layout, timing, (), held) for layout in args.layouts
              for timing in args.timings]  # fmt: skip
     if realtime and "real_time" in args.timings:
-        cases += [(layout, "real_time", realtime) for layout in args.layouts]
+        cases += [(layout, "real_time", realtime, held) for layout in args.layouts]
+    if held and "real_time" in args.timings:  # the chosen layout without it, for the ratio
+        cases.append((args.layouts[0], "real_time", (), False))
     rclpy.init()
-    results = {}
+    results, without = {}, None
     try:
-        for layout, timing, prefix in cases:
+        for layout, timing, prefix, hold in cases:
             name = f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}"
+            if held and timing == "real_time" and not hold:
+                name += " (no CPU latency request)"
             try:
-                r = measure(layout, timing, args.window, args.warmup, prefix)
+                with latency if hold and timing == "real_time" else nullcontext():
+                    r = measure(layout, timing, args.window, args.warmup, prefix)
             except NotMeasuredError as err:
-                print(f"{name:>28}: not measured: {err}")
+                print(f"{name}: not measured: {err}")
                 continue
-            results[layout, timing, bool(prefix)] = r
             report(name, r)
+            if held and timing == "real_time" and not hold:
+                without = r
+            else:
+                results[layout, timing, bool(prefix)] = r
     finally:
         rclpy.shutdown()
+    with_request = results.get((args.layouts[0], "real_time", False))
+    if without is not None and with_request is not None:
+        print(
+            f"real time ({args.layouts[0]}, normal priority), with/without the CPU latency "
+            f"request: missed {with_request['missed_percent']:.2f} / "
+            f"{without['missed_percent']:.2f} %, p99 {with_request['latency_ms'][1]:.2f} / "
+            f"{without['latency_ms'][1]:.2f} ms, host steal {with_request['steal_percent']:.2f}"
+            f" / {without['steal_percent']:.2f} %"
+        )
     chosen = args.layouts[0]
     for timing, rt in (("lockstep", False), ("real_time", False), ("real_time", True)):
         for other in args.layouts[1:]:

@@ -30,6 +30,7 @@ setup(
             "compare_ripple = wam_bringup.compare_ripple:main",
             "analyze_run = wam_bringup.analysis:main",
             "node_container = wam_bringup.node_container:main",
+            "hold_cpu_latency = wam_bringup.cpu_latency:main",
         ]
     },
 )

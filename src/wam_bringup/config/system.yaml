@@ -25,6 +25,12 @@ layout: single
 # The processes of these nodes form the 1 kHz loop: run_task --realtime-priority N and the
 # system benchmark start them under SCHED_FIFO priority N (chrt -f N) where permitted.
 loop_nodes: [sim_node, stg_driver_node, velocity_estimator_node, jr3_node, controller_node]
+# While the loop runs in real time (run_task --timing-mode real_time, the launch file with
+# timing_mode:=real_time, bench_system), hold this PM QoS CPU latency bound (µs) where
+# permitted: idle CPUs then poll instead of halting, so the loop's wake-ups do not wait for
+# a CPU to leave a sleep state (on a virtual machine: for the hypervisor). On this 2-core VM
+# the loop missed 34-51 % of its cycles without it, 1.7-3.9 % with it. -1: no request.
+cpu_latency_us: 0
 layouts:
   single:
     loop: [stg_driver_node, velocity_estimator_node, jr3_node, controller_node, sim_node]

@@ -1,23 +1,43 @@
 """``ros2 launch wam_bringup sim.launch.py [payload:=…] [timing_mode:=…] [law:=…] [layout:=…]
-[realtime_priority:=N]``
+[realtime_priority:=N] [cpu_latency_us:=US]``
 
 Starts the suite's node set on the simulated WAM, the same executables with the same
 parameter files and process layout as the main job (``ros2 run wam_bringup run_task``): both
 read ``config/system.yaml`` through :mod:`wam_bringup.system`. Nodes that share a process run
 in ``wam_bringup node_container``; their overrides go in a parameter file keyed by node name.
 ``realtime_priority:=N`` (1–99) runs the loop's processes under ``chrt -f N`` where permitted.
+With ``timing_mode:=real_time``, ``hold_cpu_latency`` holds the PM QoS CPU latency request of
+``cpu_latency_us`` (default: system.yaml's; -1: none) beside the loop, as the main job does.
 """
 
 import tempfile
 from pathlib import Path
 
+from ament_index_python.packages import get_package_prefix
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from wam_bringup.launcher import realtime_prefix
-from wam_bringup.system import arguments, default_layout, layouts, loop_nodes, node_set, processes
+from wam_bringup.system import (
+    arguments,
+    cpu_latency_us,
+    default_layout,
+    layouts,
+    loop_nodes,
+    node_set,
+    processes,
+)
+
+
+def _cpu_latency(context) -> list:
+    """Real time: the process holding the CPU latency request (wam_bringup.cpu_latency)."""
+    bound = int(LaunchConfiguration("cpu_latency_us").perform(context))
+    if LaunchConfiguration("timing_mode").perform(context) != "real_time" or bound < 0:
+        return []
+    holder = Path(get_package_prefix("wam_bringup")) / "lib" / "wam_bringup" / "hold_cpu_latency"
+    return [ExecuteProcess(cmd=[str(holder), "--microseconds", str(bound)], output="screen")]
 
 
 def _nodes(context):
@@ -25,7 +45,7 @@ def _nodes(context):
     layout = LaunchConfiguration("layout").perform(context)
     priority = int(LaunchConfiguration("realtime_priority").perform(context))
     realtime = " ".join(realtime_prefix(priority))
-    actions = []
+    actions = _cpu_latency(context)
     for process in processes(node_set(values), layout):
         loop = any(n.executable in loop_nodes() for n in process.nodes)
         prefix = {"prefix": realtime} if realtime and loop else {}
@@ -82,6 +102,13 @@ def generate_launch_description():
             "realtime_priority",
             default_value="0",
             description="SCHED_FIFO priority (1-99) of the loop's processes (chrt -f); 0: normal",
+        )
+    )
+    declared.append(
+        DeclareLaunchArgument(
+            "cpu_latency_us",
+            default_value=str(cpu_latency_us()),
+            description="real time: PM QoS CPU latency bound (us) held beside the loop; -1: none",
         )
     )
     return LaunchDescription([*declared, OpaqueFunction(function=_nodes)])

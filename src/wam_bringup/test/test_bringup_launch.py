@@ -14,9 +14,17 @@ from typing import ClassVar
 
 import pytest
 
-from wam_bringup.launcher import realtime_prefix
+from wam_bringup.launcher import realtime_prefix, workspace_install
 from wam_bringup.run_task import with_overrides
-from wam_bringup.system import arguments, default_layout, loop_nodes, node_set, processes
+from wam_bringup.system import (
+    arguments,
+    cpu_latency_us,
+    default_layout,
+    loop_nodes,
+    node_set,
+    processes,
+)
+from wam_description.node_process import installed_executable
 from wam_description.parameters import node_defaults
 from wam_description.rejections import InputError
 
@@ -39,7 +47,11 @@ class LaunchConfiguration(Recorded):
 def launch_stand_ins(monkeypatch):
     modules = {
         "launch": {"LaunchDescription": Recorded},
-        "launch.actions": {"DeclareLaunchArgument": Recorded, "OpaqueFunction": Recorded},
+        "launch.actions": {
+            "DeclareLaunchArgument": Recorded,
+            "ExecuteProcess": Recorded,
+            "OpaqueFunction": Recorded,
+        },
         "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
         "launch_ros": {},
         "launch_ros.actions": {"Node": Recorded},
@@ -64,6 +76,8 @@ def load_launch_file():
         {"payload": "dumbbell", "timing_mode": "real_time", "law": "fisher", "layout": "loop"},
         {"timing_mode": "real_time", "layout": "single"},
         {"realtime_priority": "10"},
+        {"timing_mode": "real_time", "cpu_latency_us": "-1"},
+        {"timing_mode": "real_time", "cpu_latency_us": "5"},
     ],
 )
 def test_launch_file_starts_the_node_set(launch_stand_ins, values):
@@ -72,11 +86,24 @@ def test_launch_file_starts_the_node_set(launch_stand_ins, values):
     description = load_launch_file()
     *declared, opaque = description.args[0]
     defaults = {name: a.default for name, a in arguments().items()}
-    defaults |= {"layout": default_layout(), "realtime_priority": "0"}
+    defaults |= {
+        "layout": default_layout(),
+        "realtime_priority": "0",
+        "cpu_latency_us": str(cpu_latency_us()),
+    }
     assert {d.args[0]: d.kwargs["default_value"] for d in declared} == defaults
     LaunchConfiguration.values = defaults | values
     launched = opaque.kwargs["function"](context=None)
-    node_values = {k: v for k, v in values.items() if k not in ("layout", "realtime_priority")}
+    # real time: first the process holding the CPU latency request (system.yaml's bound)
+    bound = int(LaunchConfiguration.values["cpu_latency_us"])
+    if LaunchConfiguration.values["timing_mode"] == "real_time" and bound >= 0:
+        holder, *launched = launched
+        executable, *options = holder.kwargs["cmd"]
+        installed = installed_executable(workspace_install(), "wam_bringup", "hold_cpu_latency")
+        assert Path(executable) == installed
+        assert options == ["--microseconds", str(bound)]
+    launch_only = ("layout", "realtime_priority", "cpu_latency_us")
+    node_values = {k: v for k, v in values.items() if k not in launch_only}
     expected = processes(node_set(node_values), values.get("layout"))
     assert [(n.kwargs["package"], n.kwargs["executable"]) for n in launched] == [
         (p.package, p.executable) for p in expected

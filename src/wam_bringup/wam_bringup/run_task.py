@@ -20,8 +20,10 @@ installed executable, as ``ros2 launch wam_bringup sim.launch.py`` would) and
 
 Usage: ``run_task [--scenario plane|plane_stretched|sphere|walls|transition] [--duration S]
 [--law LAW] [--timing-mode lockstep|real_time] [--disturbances none|thesis|all]
-[--layout single|loop|separate] [--realtime-priority N] [--calibration run|skip|exact]
-[--sim-param NAME:=VALUE ...] [--driver-param NAME:=VALUE ...] [--output-dir DIR]``.
+[--layout single|loop|separate] [--realtime-priority N] [--cpu-latency-us US]
+[--calibration run|skip|exact] [--sim-param NAME:=VALUE ...] [--driver-param NAME:=VALUE ...]
+[--output-dir DIR]``. In real time the loop runs while a CPU latency request is held
+(:mod:`wam_bringup.cpu_latency`; ``--cpu-latency-us -1``: none).
 ``transition`` approaches the plane in free motion, regulates force and leaves (the peak
 contact force is reported);
 ``plane_stretched`` is the plane task with the arm stretched out (ill-conditioned H).
@@ -50,10 +52,12 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
+from wam_bringup.cpu_latency import CpuLatencyRequest, request_for
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
 from wam_bringup.system import (
     NodeLaunch,
+    cpu_latency_us,
     default_layout,
     layouts,
     node_set,
@@ -225,6 +229,7 @@ class MainJob:
         self.args, self.run_dir = args, run_dir
         self.scenario = scenarios.SCENARIOS[args.scenario]
         self.processes: list[NodeProcess] = []
+        self.cpu_latency: CpuLatencyRequest | None = None  # held while the loop runs
         self.summary: dict[str, Any] = {
             "scenario": args.scenario,
             "law": args.law,
@@ -264,6 +269,7 @@ class MainJob:
         self.nodes = {n.executable: n for n in nodes}
         launches = processes(nodes, self.args.layout)
         realtime = realtime_prefix(self.args.realtime_priority, self.say)
+        self.hold_cpu_latency()
         self.processes += start_processes(
             launches, namespace, logs, STARTUP_TIMEOUT, self.say, realtime
         )
@@ -273,11 +279,23 @@ class MainJob:
                 raise RuntimeError(f"bag_recorder did not subscribe:\n{recorder.output()}")
             time.sleep(0.1)
 
+    def hold_cpu_latency(self) -> None:
+        """Real time: hold the CPU latency request (``--cpu-latency-us``) while the loop runs."""
+        if self.args.timing_mode != "real_time":
+            return
+        self.cpu_latency = request_for(self.args.cpu_latency_us, self.say)
+        held = self.cpu_latency is not None and self.cpu_latency.acquire().held
+        self.summary["cpu_latency_us"] = self.args.cpu_latency_us if held else None
+        if held:
+            self.say(f"holding a CPU latency request of {self.args.cpu_latency_us} us")
+
     def stop_nodes(self) -> None:
         # the recorder (started first) stops last: it sees everything
         for note in stop_processes(self.processes):
             self.say(note)
         self.processes = []
+        if self.cpu_latency is not None:
+            self.cpu_latency.release()
 
     # --- steps ---------------------------------------------------------------------------
     def run(self) -> None:
@@ -483,6 +501,9 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--realtime-priority", type=int, default=0, metavar="N",
                         help="run the loop's processes under SCHED_FIFO priority N (chrt -f N; "
                         "1-99, 0: normal priority) where permitted (README)")  # fmt: skip
+    parser.add_argument("--cpu-latency-us", type=int, default=cpu_latency_us(), metavar="US",
+                        help="real time: the PM QoS CPU latency bound held while the loop runs "
+                        "(idle CPUs poll; -1: none; default: config/system.yaml)")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))
     parser.add_argument("--sim-param", action="append", default=[], metavar="NAME:=VALUE",
                         help="sim_node parameter override (repeatable), e.g. "

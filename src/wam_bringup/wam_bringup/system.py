@@ -166,6 +166,15 @@ def loop_nodes() -> set[str]:
     return set(_document()["loop_nodes"])
 
 
+def cpu_latency_us() -> int:
+    """The PM QoS CPU latency bound (µs) held while the loop runs in real time
+    (``cpu_latency_us`` of system.yaml; -1: none; :mod:`wam_bringup.cpu_latency`)."""
+    value = _document()["cpu_latency_us"]
+    if isinstance(value, bool) or not isinstance(value, int) or value < -1:
+        raise InputError(f"{system_file()}: cpu_latency_us must be an integer >= -1, got {value!r}")
+    return value
+
+
 def layouts() -> dict[str, dict[str, list[str]]]:
     """Process layouts by name: group name -> the nodes (executables) sharing a process."""
     return dict(_document()["layouts"])

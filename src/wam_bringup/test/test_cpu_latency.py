@@ -1,0 +1,63 @@
+"""cpu_latency: the PM QoS CPU latency request, held while its file stays open."""
+
+from __future__ import annotations
+
+import struct
+import subprocess
+from pathlib import Path
+
+import pytest
+
+from wam_bringup import cpu_latency
+from wam_bringup.cpu_latency import NO_REQUEST, CpuLatencyRequest, request_for
+from wam_bringup.launcher import workspace_install
+from wam_bringup.system import cpu_latency_us
+from wam_description.node_process import installed_executable
+
+
+def test_request_writes_the_bound_and_holds_it_until_released(tmp_path):
+    device = tmp_path / "cpu_dma_latency"  # stands in for the character device
+    device.write_bytes(b"")
+    said: list[str] = []
+    request = CpuLatencyRequest(7, said.append, device)
+    assert not request.held
+    with request as held:
+        assert held is request and request.held
+        assert struct.unpack("i", device.read_bytes()) == (7,)  # a 32-bit bound, in µs
+        fd = request._fd
+        request.acquire()  # already held: the same file
+        assert request._fd == fd
+    assert not request.held and not said
+    link = Path(f"/proc/self/fd/{fd}")  # closed: the kernel dropped the request
+    assert not link.exists() or link.resolve() != device.resolve()
+
+
+def test_missing_or_refused_device_warns_and_holds_nothing(tmp_path):
+    said: list[str] = []
+    missing = CpuLatencyRequest(0, said.append, tmp_path / "absent").acquire()
+    assert not missing.held
+    assert len(said) == 1 and "no CPU latency request" in said[0] and "README" in said[0]
+    missing.release()  # nothing to release
+    read_only = tmp_path / "read_only"
+    read_only.write_bytes(b"")
+    read_only.chmod(0o444)
+    said.clear()
+    request = CpuLatencyRequest(0, said.append, read_only).acquire()
+    if cpu_latency.os.geteuid() != 0:  # (root may write it anyway)
+        assert not request.held and len(said) == 1
+    request.release()
+
+
+def test_bounds_are_checked():
+    with pytest.raises(ValueError, match=">= 0 us"):
+        CpuLatencyRequest(-3)
+    assert request_for(NO_REQUEST) is None
+    assert request_for(0).microseconds == 0
+    assert cpu_latency_us() >= NO_REQUEST  # system.yaml's value, validated
+
+
+def test_holder_executable_rejects_a_negative_bound():
+    holder = installed_executable(workspace_install(), "wam_bringup", "hold_cpu_latency")
+    result = subprocess.run([str(holder), "--microseconds", "-1"], capture_output=True,
+                            text=True, timeout=60)  # fmt: skip
+    assert result.returncode == 2 and "--microseconds must be >= 0" in result.stderr
