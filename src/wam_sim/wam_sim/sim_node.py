@@ -53,9 +53,9 @@ cycles, and the cycles integrated with a command that does not answer them count
 stale-command steps (a missed cycle of the loop: ``MotorCurrentCommand.cycle`` older than
 the cycle). In both modes /diagnostics reports the latency from sending a cycle's sensors to
 receiving the command that answers it (p50/p99/max over the last 1000 answers,
-``loop_timing``) and, since
-start, how many cycles drove the arm with a torque of each age (``command_age_1``: computed
-from the cycle's own sensors; ``command_age_2``: from the previous cycle's, …).
+``loop_timing``) and, since start, how many cycles drove the arm with a torque of each age
+(``command_age_1``: computed from the cycle's own sensors; ``command_age_2``: from the
+previous cycle's, …).
 
 QoS: the loop's (``node_support.LOOP_PUBLISHED``): publishers RELIABLE, KEEP_LAST 1000 (any
 subscriber kind can match; a recorder lagging up to a second loses nothing), the command
