@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import struct
 import subprocess
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 from wam_bringup import cpu_latency
 from wam_bringup.cpu_latency import NO_REQUEST, CpuLatencyRequest, request_for
 from wam_bringup.launcher import workspace_install
+from wam_bringup.run_task import MainJob
 from wam_bringup.system import cpu_latency_us
 from wam_description.node_process import installed_executable
 
@@ -61,3 +63,25 @@ def test_holder_executable_rejects_a_negative_bound():
     result = subprocess.run([str(holder), "--microseconds", "-1"], capture_output=True,
                             text=True, timeout=60)  # fmt: skip
     assert result.returncode == 2 and "--microseconds must be >= 0" in result.stderr
+
+
+@pytest.mark.parametrize(("timing_mode", "bound", "held"),
+                         [("real_time", 0, True), ("real_time", NO_REQUEST, False),
+                          ("lockstep", 0, False)])  # fmt: skip
+def test_main_job_holds_the_request_while_the_loop_runs_in_real_time(
+    tmp_path, monkeypatch, timing_mode, bound, held
+):
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    monkeypatch.setattr(cpu_latency, "DEVICE", device)
+    args = argparse.Namespace(
+        scenario="plane", law="joint_space", timing_mode=timing_mode, disturbances="none",
+        layout="single", cpu_latency_us=bound,
+    )  # fmt: skip
+    job = MainJob(args, tmp_path)
+    job.hold_cpu_latency()
+    assert (job.cpu_latency is not None and job.cpu_latency.held) == held
+    assert job.summary.get("cpu_latency_us") == (bound if held else None)
+    assert device.read_bytes() == (struct.pack("i", bound) if held else b"")
+    job.stop_nodes()  # no processes: releases the request
+    assert job.cpu_latency is None or not job.cpu_latency.held

@@ -43,11 +43,12 @@ class CpuLatencyRequest:
     """
 
     def __init__(
-        self, microseconds: int, say: Callable[[str], None] = print, device: Path = DEVICE
+        self, microseconds: int, say: Callable[[str], None] = print, device: Path | None = None
     ) -> None:
         if microseconds < 0:
             raise ValueError(f"CPU latency bound must be >= 0 us, got {microseconds}")
-        self.microseconds, self.say, self.device = int(microseconds), say, device
+        self.microseconds, self.say = int(microseconds), say
+        self.device = DEVICE if device is None else device
         self._fd: int | None = None
 
     @property
