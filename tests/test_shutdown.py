@@ -45,6 +45,8 @@ ROS_ARGUMENTS = {
 }
 # Arguments of examples and tools besides --output-dir ({tmp}: the scratch directory).
 SCRIPT_ARGUMENTS = {("wam_bringup", "analyze_run"): ("{tmp}/bag",)}
+# Tools without an output folder, with their arguments (instead of --output-dir).
+TOOL_ARGUMENTS = {("wam_bringup", "hold_cpu_latency"): ("--microseconds", "0")}
 # Executables that are nodes but not named *_node, with the arguments they need.
 NODE_ARGUMENTS = {
     ("wam_bringup", "node_container"): ("--nodes", "wam_interp.interp_node:InterpNode"),
@@ -131,6 +133,8 @@ def test_sigint_stops_cleanly(
     is_node = executable.endswith("_node") or (package, executable) in NODE_ARGUMENTS
     if is_node:
         args = NODE_ARGUMENTS.get((package, executable), ())
+    elif (package, executable) in TOOL_ARGUMENTS:
+        args = TOOL_ARGUMENTS[package, executable]
     else:
         extra = SCRIPT_ARGUMENTS.get((package, executable), ())
         args = ("--output-dir", str(tmp_path / "out"), *(a.format(tmp=tmp_path) for a in extra))

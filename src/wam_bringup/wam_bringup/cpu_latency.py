@@ -94,19 +94,22 @@ def request_for(microseconds: int, say: Callable[[str], None] = print) -> CpuLat
     return CpuLatencyRequest(microseconds, say)
 
 
-def main(argv: list[str] | None = None) -> None:
-    """``hold_cpu_latency [--microseconds N]``: hold the request until SIGINT or SIGTERM (the
-    launch file's real-time runs start it beside the loop)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def hold(argv: list[str]) -> None:
+    """``hold_cpu_latency [--microseconds N]``: hold the request until interrupted (SIGINT or
+    SIGTERM; the launch file's real-time runs start it beside the loop)."""
+    parser = argparse.ArgumentParser(prog="hold_cpu_latency", description=__doc__.splitlines()[0])
     parser.add_argument("--microseconds", type=int, default=0, help="latency bound (us, >= 0)")
     args = parser.parse_args(argv)
     if args.microseconds < 0:
         parser.error(f"--microseconds must be >= 0, got {args.microseconds}")
     with CpuLatencyRequest(args.microseconds, lambda m: print(m, flush=True)) as request:
-        if not request.held:
-            return
-        print(f"holding a CPU latency request of {args.microseconds} us", flush=True)
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(sig, lambda *_: None)
-        signal.pause()
-    print("CPU latency request released", flush=True)
+        if request.held:
+            print(f"holding a CPU latency request of {args.microseconds} us", flush=True)
+            while True:
+                signal.pause()  # until the interrupt (run_script: KeyboardInterrupt)
+
+
+def main() -> None:
+    from wam_description.node_support import run_script  # (rclpy: only for the executable)
+
+    run_script(hold)
