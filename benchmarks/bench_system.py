@@ -49,7 +49,7 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
 
 from wam_bringup import system
-from wam_bringup.cpu_latency import request_for
+from wam_bringup.cpu_latency import bound_option, request_for
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.system import default_layout, layouts, loop_nodes, node_set, processes
 from wam_description import names
@@ -230,7 +230,7 @@ def main() -> None:
                         "the others); the targets are checked on the first")  # fmt: skip
     parser.add_argument("--timings", nargs="+", default=["lockstep", "real_time"],
                         choices=["lockstep", "real_time"])  # fmt: skip
-    parser.add_argument("--cpu-latency-us", type=int, default=system.cpu_latency_us(),
+    parser.add_argument("--cpu-latency-us", type=bound_option, default=system.cpu_latency_us(),
                         help="PM QoS CPU latency bound held in the real-time cases (-1: none; "
                         "default: system.yaml); the chosen layout is also measured without "
                         "it")  # fmt: skip

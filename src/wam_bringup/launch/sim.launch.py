@@ -13,12 +13,13 @@ With ``timing_mode:=real_time``, ``hold_cpu_latency`` holds the PM QoS CPU laten
 import tempfile
 from pathlib import Path
 
-from ament_index_python.packages import get_package_prefix
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+from launch_ros.substitutions import ExecutableInPackage
 
+from wam_bringup.cpu_latency import latency_bound
 from wam_bringup.launcher import realtime_prefix
 from wam_bringup.system import (
     arguments,
@@ -33,11 +34,11 @@ from wam_bringup.system import (
 
 def _cpu_latency(context) -> list:
     """Real time: the process holding the CPU latency request (wam_bringup.cpu_latency)."""
-    bound = int(LaunchConfiguration("cpu_latency_us").perform(context))
+    bound = latency_bound(LaunchConfiguration("cpu_latency_us").perform(context))
     if LaunchConfiguration("timing_mode").perform(context) != "real_time" or bound < 0:
         return []
-    holder = Path(get_package_prefix("wam_bringup")) / "lib" / "wam_bringup" / "hold_cpu_latency"
-    return [ExecuteProcess(cmd=[str(holder), "--microseconds", str(bound)], output="screen")]
+    holder = ExecutableInPackage(executable="hold_cpu_latency", package="wam_bringup")
+    return [ExecuteProcess(cmd=[holder, "--microseconds", str(bound)], output="screen")]
 
 
 def _nodes(context):

@@ -55,6 +55,7 @@ def launch_stand_ins(monkeypatch):
         "launch.substitutions": {"LaunchConfiguration": LaunchConfiguration},
         "launch_ros": {},
         "launch_ros.actions": {"Node": Recorded},
+        "launch_ros.substitutions": {"ExecutableInPackage": Recorded},
     }
     for name, attributes in modules.items():
         module = types.ModuleType(name)
@@ -99,8 +100,8 @@ def test_launch_file_starts_the_node_set(launch_stand_ins, values):
     if LaunchConfiguration.values["timing_mode"] == "real_time" and bound >= 0:
         holder, *launched = launched
         executable, *options = holder.kwargs["cmd"]
-        installed = installed_executable(workspace_install(), "wam_bringup", "hold_cpu_latency")
-        assert Path(executable) == installed
+        assert executable.kwargs == {"executable": "hold_cpu_latency", "package": "wam_bringup"}
+        assert installed_executable(workspace_install(), "wam_bringup", "hold_cpu_latency")
         assert options == ["--microseconds", str(bound)]
     launch_only = ("layout", "realtime_priority", "cpu_latency_us")
     node_values = {k: v for k, v in values.items() if k not in launch_only}
@@ -125,6 +126,20 @@ def test_launch_file_starts_the_node_set(launch_stand_ins, values):
             dict.fromkeys(n.parameter_file for n in process.nodes)
         )
         assert yaml.safe_load(Path(overrides_file).read_text()) == (process.overrides() or None)
+
+
+@pytest.mark.parametrize("bound", ["-2", "fast", "1.5", ""])
+def test_launch_file_rejects_a_bad_cpu_latency_bound(launch_stand_ins, bound):
+    *_, opaque = load_launch_file().args[0]
+    defaults = {name: a.default for name, a in arguments().items()}
+    LaunchConfiguration.values = defaults | {
+        "layout": default_layout(),
+        "realtime_priority": "0",
+        "timing_mode": "real_time",
+        "cpu_latency_us": bound,
+    }
+    with pytest.raises(InputError, match="cpu_latency_us must be an integer >= -1"):
+        opaque.kwargs["function"](context=None)
 
 
 def test_layouts_group_the_loop_nodes():

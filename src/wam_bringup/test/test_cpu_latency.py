@@ -10,11 +10,12 @@ from pathlib import Path
 import pytest
 
 from wam_bringup import cpu_latency
-from wam_bringup.cpu_latency import NO_REQUEST, CpuLatencyRequest, request_for
+from wam_bringup.cpu_latency import NO_REQUEST, CpuLatencyRequest, latency_bound, request_for
 from wam_bringup.launcher import workspace_install
 from wam_bringup.run_task import MainJob
 from wam_bringup.system import cpu_latency_us
 from wam_description.node_process import installed_executable
+from wam_description.rejections import InputError
 
 
 def test_request_writes_the_bound_and_holds_it_until_released(tmp_path):
@@ -53,6 +54,10 @@ def test_missing_or_refused_device_warns_and_holds_nothing(tmp_path):
 def test_bounds_are_checked():
     with pytest.raises(ValueError, match=">= 0 us"):
         CpuLatencyRequest(-3)
+    assert [latency_bound(v) for v in (0, "12", " 3 ", -1, "-1")] == [0, 12, 3, -1, -1]
+    for bad in (-2, "-7", 1.5, "1e3", "fast", "", True, None):
+        with pytest.raises(InputError, match="must be an integer >= -1"):
+            latency_bound(bad)
     assert request_for(NO_REQUEST) is None
     assert request_for(0).microseconds == 0
     assert cpu_latency_us() >= NO_REQUEST  # system.yaml's value, validated
@@ -85,3 +90,12 @@ def test_main_job_holds_the_request_while_the_loop_runs_in_real_time(
     assert device.read_bytes() == (struct.pack("i", bound) if held else b"")
     job.stop_nodes()  # no processes: releases the request
     assert job.cpu_latency is None or not job.cpu_latency.held
+
+
+def test_main_job_rejects_a_bad_bound_on_its_command_line(tmp_path):
+    run_task = installed_executable(workspace_install(), "wam_bringup", "run_task")
+    command = [str(run_task), "--cpu-latency-us", "-5", "--output-dir", str(tmp_path)]
+    result = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    assert result.returncode == 2
+    assert "argument --cpu-latency-us: the bound must be an integer >= -1" in result.stderr
+    assert "Traceback" not in result.stderr

@@ -30,6 +30,8 @@ import struct
 from collections.abc import Callable
 from pathlib import Path
 
+from wam_description.rejections import InputError
+
 DEVICE = Path("/dev/cpu_dma_latency")
 NO_REQUEST = -1  # the configuration value that holds no request
 
@@ -84,6 +86,24 @@ class CpuLatencyRequest:
 
     def __exit__(self, *exc) -> None:
         self.release()
+
+
+def latency_bound(value: object, what: str = "cpu_latency_us") -> int:
+    """A configured bound (system.yaml, a command-line option, a launch argument): an integer
+    number of µs >= 0, or :data:`NO_REQUEST`; raises :class:`InputError` (a ValueError) naming
+    ``what`` otherwise."""
+    text = str(value).strip()
+    if isinstance(value, bool) or not text.lstrip("-").isdigit() or int(text) < NO_REQUEST:
+        raise InputError(f"{what} must be an integer >= {NO_REQUEST} (us; -1: none), got {value!r}")
+    return int(text)
+
+
+def bound_option(text: str) -> int:
+    """:func:`latency_bound` as an argparse ``type`` (its message in argparse's error)."""
+    try:
+        return latency_bound(text, "the bound")
+    except InputError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 def request_for(microseconds: int, say: Callable[[str], None] = print) -> CpuLatencyRequest | None:

@@ -52,7 +52,7 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from wam_bringup import analysis, scenarios
-from wam_bringup.cpu_latency import CpuLatencyRequest, request_for
+from wam_bringup.cpu_latency import CpuLatencyRequest, bound_option, request_for
 from wam_bringup.launcher import realtime_prefix, start_processes, stop_processes
 from wam_bringup.recorder_node import ALL_SUBSCRIBED
 from wam_bringup.system import (
@@ -501,7 +501,8 @@ def run(argv: list[str]) -> None:
     parser.add_argument("--realtime-priority", type=int, default=0, metavar="N",
                         help="run the loop's processes under SCHED_FIFO priority N (chrt -f N; "
                         "1-99, 0: normal priority) where permitted (README)")  # fmt: skip
-    parser.add_argument("--cpu-latency-us", type=int, default=cpu_latency_us(), metavar="US",
+    parser.add_argument("--cpu-latency-us", type=bound_option, default=cpu_latency_us(),
+                        metavar="US",
                         help="real time: the PM QoS CPU latency bound held while the loop runs "
                         "(idle CPUs poll; -1: none; default: config/system.yaml)")  # fmt: skip
     parser.add_argument("--output-dir", type=Path, default=Path("runs"))

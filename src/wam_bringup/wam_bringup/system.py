@@ -15,6 +15,7 @@ from typing import Any
 import yaml
 from ament_index_python.packages import get_package_share_directory
 
+from wam_bringup.cpu_latency import latency_bound
 from wam_description.parameters import config_path, node_defaults
 from wam_description.rejections import InputError
 
@@ -169,10 +170,7 @@ def loop_nodes() -> set[str]:
 def cpu_latency_us() -> int:
     """The PM QoS CPU latency bound (µs) held while the loop runs in real time
     (``cpu_latency_us`` of system.yaml; -1: none; :mod:`wam_bringup.cpu_latency`)."""
-    value = _document()["cpu_latency_us"]
-    if isinstance(value, bool) or not isinstance(value, int) or value < -1:
-        raise InputError(f"{system_file()}: cpu_latency_us must be an integer >= -1, got {value!r}")
-    return value
+    return latency_bound(_document()["cpu_latency_us"], f"{system_file()}: cpu_latency_us")
 
 
 def layouts() -> dict[str, dict[str, list[str]]]:
