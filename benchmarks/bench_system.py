@@ -244,27 +244,27 @@ def main() -> None:
         latency.release()
         print(f"CPU latency request in the real-time cases: "
               f"{f'{args.cpu_latency_us} us' if held else 'none'}")  # fmt: skip
-    cases = [(layout, timing, (), held) for layout in args.layouts
+    # (layout, timing, SCHED_FIFO prefix, measured without the request for the comparison)
+    cases = [(layout, timing, (), False) for layout in args.layouts
              for timing in args.timings]  # fmt: skip
     if realtime and "real_time" in args.timings:
-        cases += [(layout, "real_time", realtime, held) for layout in args.layouts]
+        cases += [(layout, "real_time", realtime, False) for layout in args.layouts]
     if held and "real_time" in args.timings:  # the chosen layout without it, for the ratio
-        cases.append((args.layouts[0], "real_time", (), False))
+        cases.append((args.layouts[0], "real_time", (), True))
     rclpy.init()
     results, without = {}, None
     try:
-        for layout, timing, prefix, hold in cases:
+        for layout, timing, prefix, bare in cases:
             name = f"{layout} {timing}{' SCHED_FIFO' if prefix else ''}"
-            if held and timing == "real_time" and not hold:
-                name += " (no CPU latency request)"
+            name += " (no CPU latency request)" if bare else ""
             try:
-                with latency if hold and timing == "real_time" else nullcontext():
+                with latency if held and timing == "real_time" and not bare else nullcontext():
                     r = measure(layout, timing, args.window, args.warmup, prefix)
             except NotMeasuredError as err:
                 print(f"{name}: not measured: {err}")
                 continue
             report(name, r)
-            if held and timing == "real_time" and not hold:
+            if bare:
                 without = r
             else:
                 results[layout, timing, bool(prefix)] = r
