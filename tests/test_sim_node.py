@@ -4,6 +4,8 @@ real-time scheduling, honest topics, /tf and /robot_description, clean shutdown.
 from __future__ import annotations
 
 import math
+import os
+import signal
 import time
 from collections.abc import Callable
 
@@ -429,6 +431,34 @@ def test_real_time_counts_missed_cycles_and_the_answer_latency(start_node, ros_n
     assert answered["command_age_1"] == answered["steps"] - answered["stale_command_steps"]
     assert sum(answered[k] for k in AGE_KEYS) == answered["steps"]
     assert 0.0 < latency["latency_p50_ms"] <= latency["latency_p99_ms"] < 1000.0
+
+
+def test_real_time_catch_up_publishes_every_truth_but_only_the_newest_sensors(start_node, ros_node):
+    """Stopped for 0.15 s, the real-time simulator catches up the missed periods back to
+    back: every caught-up cycle publishes its ground truth, only the last of each batch its
+    sensors (the loop would read only the newest)."""
+    node = start_node("wam_sim", "sim_node", *REAL_TIME_AT_ONCE)  # unanswered: it just runs
+    counted: list[int] = []
+    truths: list[int] = []
+    deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # (no sample lost)
+    ros_node.create_subscription(
+        EncoderCounts, names.ENCODER_COUNTS_TOPIC, lambda m: counted.append(m.cycle), deep
+    )
+    ros_node.create_subscription(
+        JointState, names.SIM_GROUND_TRUTH_JOINT_STATES_TOPIC,
+        lambda m: truths.append(round(seconds(m.header.stamp) / 1e-3)), deep,
+    )  # fmt: skip
+    spin_until(ros_node, lambda: len(truths) >= 300, timeout=30.0)
+    os.kill(node.pid, signal.SIGSTOP)
+    time.sleep(0.15)
+    os.kill(node.pid, signal.SIGCONT)
+    stopped_at = counted[-1]
+    spin_until(ros_node, lambda: counted[-1] >= stopped_at + 400, timeout=30.0)
+    assert truths == list(range(truths[0], truths[-1] + 1))  # every cycle's truth, in order
+    jumps = np.diff(counted)
+    assert jumps.min() >= 1
+    assert jumps.max() >= 10, jumps.max()  # the catch-up sent only its newest sensors
+    assert node.alive()
 
 
 def test_real_time_speculates_after_a_late_answer(start_node, ros_node):

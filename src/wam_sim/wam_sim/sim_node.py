@@ -545,9 +545,9 @@ class SimNode(Node):
             self.impulse_pubs[i].publish(msg)
 
     # --- stepping -----------------------------------------------------------------------
-    def advance(self, currents: np.ndarray) -> None:
+    def advance(self, currents: np.ndarray, sensors: bool = True) -> None:
         """Integrate the current cycle with ``currents`` and release it at once."""
-        self.release(self.integrate(currents))
+        self.release(self.integrate(currents), sensors)
 
     def integrate(self, currents: np.ndarray) -> CycleTruth | None:
         """Integrate the current cycle with ``currents``; None if the integration diverged
@@ -704,7 +704,7 @@ class SimNode(Node):
                 self.release(self._ahead_truth, newest)
                 continue
             self.timing["stale_command_steps"] += 1  # a missed cycle of the loop
-            self.release(self.integrate(self.command), newest)
+            self.advance(self.command, newest)
         # cycle c is late if integrated more than one period after its deadline (c + 1) T
         self.timing["late_periods"] += max(0, min(first + steps, due - 1) - first)
         self.timing["elapsed_periods"] = due
